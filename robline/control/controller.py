@@ -41,6 +41,21 @@ class MotionResult:
     events: list[str] = field(default_factory=list)
 
 
+@dataclass(frozen=True)
+class TouchResult:
+    """A guarded move's end (`Controller.touch`): `q` where the tool's contact switch
+    tripped, or the trajectory's end if it never did [rad | m]; `contact` True if it
+    tripped; `duration` [s]; `what` the thing touched when the controller can say (a
+    virtual cell can), else "". The stage turns `q` into a flange pose with the nominal
+    model; it never learns a surface's true height."""
+
+    q: np.ndarray
+    contact: bool
+    duration: float
+    what: str = ""
+    events: list[str] = field(default_factory=list)
+
+
 class Controller(ABC):
     """A robot and its I/O as the planner sees it."""
 
@@ -60,8 +75,16 @@ class Controller(ABC):
         """Dwell for `seconds` [s] (a virtual cell only advances its clock)."""
 
     def sensor(self, name: str) -> Any:
-        """A sensor by name (camera, tablet, touch-off); later issues add them."""
+        """A sensor by name: a camera tool's name (or "camera"), "tablet"
+        (`robline.sensors.tablet.Tablet`)."""
         raise ControllerError(f"this controller has no sensor {name!r}")
+
+    def touch(self, trajectory: JointTrajectory, tool: str) -> TouchResult:
+        """A guarded move: run `trajectory` until `tool` touches something, stop there
+        and report where: a real controller's guarded-move ("move until contact")
+        instruction. The robot then stands at `TouchResult.q`."""
+        raise ControllerError(f"this controller cannot touch off (no contact sensing on "
+                              f"{tool!r})")
 
     def stop(self) -> None:
         """Stop as soon as possible (called on Ctrl-C / SIGTERM); idempotent."""
