@@ -4,8 +4,8 @@ A stage never writes the database itself (DESIGN.md §2). The task runner
 looks a `calibrate` step's stage up in `STAGES`, lets it check its options
 before anything moves, runs it, and applies the correction in one
 transaction (source 'calibration'), after which later steps see the new
-values. Stages are registered by the calibration issues; until then
-`robline check` reports a calibrate step as not available yet.
+values. Stages are registered by the calibration issues; a planned stage not
+yet built is reported by `robline check` as not available yet.
 """
 
 from __future__ import annotations
@@ -51,8 +51,10 @@ class CalibrationStage(ABC):
     name: str = ""
 
     @abstractmethod
-    def check(self, options: dict[str, Any], context: StageContext) -> None:
-        """Refuse bad options or a degenerate set-up before any motion (raise CalibrationError)."""
+    def check(self, options: dict[str, Any], context: StageContext) -> np.ndarray | None:
+        """Refuse bad options or a degenerate set-up before any motion (raise
+        CalibrationError); the joints the stage's own moves end at [rad | m] (None: the
+        robot stays where it is), so the steps after it can be checked from there."""
 
     @abstractmethod
     def run(self, options: dict[str, Any], context: StageContext) -> Correction:
@@ -68,6 +70,7 @@ PLANNED_STAGES = ("tcf_z", "camera_tcf", "tablet_tcf", "touch_off", "rigid_body"
 
 def get_stage(name: str) -> CalibrationStage:
     """The stage called `name`, or a clear error saying it is unknown or not available yet."""
+    _register()
     if name in STAGES:
         return STAGES[name]()
     if name in PLANNED_STAGES:
@@ -75,6 +78,14 @@ def get_stage(name: str) -> CalibrationStage:
                                f"of robline (available: {', '.join(STAGES) or 'none'})")
     raise CalibrationError(f"unknown calibration stage {name!r}; stages: "
                            f"{', '.join(PLANNED_STAGES)}")
+
+
+def _register() -> None:
+    """Fill `STAGES` with the stage modules (imported late: they import this module)."""
+    from robline.calibration.camera_stage import CameraTcfStage
+
+    for cls in (CameraTcfStage,):
+        STAGES.setdefault(cls.name, cls)
 
 
 def apply_correction(db: CellDatabase, correction: Correction) -> int:

@@ -17,7 +17,8 @@ from typing import Callable
 
 import numpy as np
 
-from robline.calibration.stage import StageContext, apply_correction, get_stage
+from robline.calibration.stage import (CalibrationError, StageContext, apply_correction,
+                                       get_stage)
 from robline.cell.db import CellDatabase
 from robline.cell.spec import BASE, WORLD
 from robline.control.controller import Controller
@@ -215,7 +216,8 @@ class Job:
                 else:
                     if item.kind == "calibrate":
                         context = StageContext(self.db, self.robot, None, q)
-                        get_stage(item.stage or "").check(item.options, context)
+                        end = get_stage(item.stage or "").check(item.options, context)
+                        q = q if end is None else np.asarray(end, dtype=float)
                     self._track(world, item, after)
                     timed.append(Timed(item))
             except RoblineError as exc:
@@ -274,12 +276,18 @@ class Job:
             say(f"[{index + 1:>{len(str(n))}}/{n}] {sp.planned.label}")
             run = StepRun(index, sp.planned.label, sp.planned.revision, sp.duration, 0.0)
             for t in sp.timed:
-                stopped = self._execute(controller, t, run, trajectories)
+                try:
+                    stopped = self._execute(controller, t, run, trajectories)
+                except CalibrationError as exc:
+                    runs.append(run)
+                    return RunResult(plan, runs, trajectories,
+                                     f"step {index + 1} ({sp.planned.label}) failed: {exc}")
                 if stopped:
                     runs.append(run)
                     return RunResult(plan, runs, trajectories, self._where(index, runs, t))
             if any(isinstance(t.item, Action) and t.item.kind == "calibrate" for t in sp.timed):
                 world = self._refresh_world(world)  # the correction moved frames
+                after.q = controller.joints()  # where the stage's own moves left the robot
             runs.append(run)
             state = after
         return RunResult(plan, runs, trajectories)
@@ -313,8 +321,14 @@ class Job:
             run.executed_s += item.seconds
         elif item.kind == "calibrate":
             stage = get_stage(item.stage or "")
-            correction = stage.run(item.options, StageContext(self.db, self.robot, controller,
-                                                              controller.joints()))
+            try:
+                correction = stage.run(item.options, StageContext(self.db, self.robot, controller,
+                                                                  controller.joints()))
+            except CalibrationError:
+                raise
+            except RoblineError as exc:  # a controller fault during the stage's moves
+                raise CalibrationError(f"{item.stage}: {exc}; the database is unchanged"
+                                       ) from None
             rev = apply_correction(self.db, correction)
             run.events.append(f"{item.stage}: revision {rev}: {correction.reason}")
         return bool(self._stop_reason)

@@ -288,6 +288,14 @@ class CameraModel:
             raise CameraError(f"pixel_size and pixel_ratio must be > 0, got {self.pixel_size} "
                               f"m/px and {self.pixel_ratio}")
 
+    @classmethod
+    def from_tool(cls, params: dict) -> "CameraModel":
+        """The model a camera tool's cell-file params give (`image_size` [px], `pixel_size`
+        [m/px] along x and y)."""
+        w, h = (int(v) for v in params["image_size"])
+        sx, sy = (float(v) for v in params["pixel_size"])
+        return cls((w, h), sx, sy / sx)
+
     @property
     def pixel_size_xy(self) -> tuple[float, float]:
         """(sx, sy): pixel width and height in the object plane [m per px]."""

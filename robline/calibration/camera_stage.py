@@ -1,0 +1,342 @@
+"""`camera_tcf`: calibrate a camera's TCF (x, y, theta) against a fixed dot (paper eqs. 5-11).
+
+The stage plans from the live database (the camera's TCF as it has it, the dot's frame):
+
+- locate: the camera's TCF over the dot (object plane on the dot; where the last run
+  located it, if the TCF is still that run's: then the dot is centred); its image tells
+  where the robot sees it, and every later configuration is planned around that point
+  (so a nominal robot error of millimetres still leaves the dot well inside the view);
+- per repeat, the paper's three configurations: 1 with the dot half the move to one side
+  of the image centre, 2 = 1 moved by `move` along the flange X (the dot crosses the
+  image), 3 = turned by `angle` about the vertical through the dot, the dot at the image
+  centre (the flange turns about its own Z; the centre leaves the most room for the
+  robot's error to change with the turn);
+- `extra` further configurations (default 30) turned about the dot by angles spread
+  from 0 to `spread` (default: `angle`, so between configurations 1 and 3), the dot at
+  varied image positions, for the least-squares fit only. A wider spread conditions
+  x, y better, but on an uncompensated robot the arm's error changes as it turns about
+  the dot, and a TCF fitted over many turns fits none of them: kept within the paper's
+  set-up, the fitted TCF and dot agree with the robot at the orientations calibrated.
+
+Before any motion: every configuration is reachable, the set-up is not degenerate
+(move, turn; `tcf_math.check_triple`) and the dot is predicted inside the view with
+`view_margin` to spare. Each repeat is solved in closed form (`tcf_math.camera_tcf`);
+all configurations of all repeats together by least squares (`tcf_lsq.fit_camera_tcf`,
+with uncertainties). `method` picks what is written (default `lsq`); the gates
+(`robline.calibration.gates`) accept or reject it. z is not measured here (the
+`tcf_z` stage's job): the database's z is kept. Units [m], [rad].
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from robline.calibration.gates import check_gates
+from robline.calibration.moves import APPROACH, SPEED_SCALE, Mover, angle_of, solve, turn_about
+from robline.calibration.options import Gates, StageOptions
+from robline.calibration.stage import CalibrationError, CalibrationStage, Correction, StageContext
+from robline.calibration.tcf_lsq import fit_camera_tcf
+from robline.calibration.tcf_math import (MAX_TILT, MIN_MOVE, MIN_ROTATION, camera_tcf,
+                                          check_triple, population_stats, wrap)
+from robline.errors import RoblineError
+from robline.geometry import se3
+from robline.plan.targets import lift, tcf_on_target
+from robline.sensors.camera import CameraError, CameraModel, find_dot
+
+OPTIONS = ("tool", "dot", "repeats", "move", "angle", "extra", "spread", "method", "speed",
+           "view_margin", "max_std", "max_change", "max_residual")
+#: the repeats' scatter well above Table I's; a change a robot's own error can explain (the
+#: TCF absorbs the robot's local error, a wrist zero offset shows in theta); a residual
+#: (RMS) that only a gross fault gives (a wrong dot, a camera that slipped): on an
+#: uncompensated robot the residual is the change of its error over the set-up, 0.01-0.8
+#: mm on the virtual SCARA (20 seeds), about 0.009 mm (the noise) on an accurate one
+DEFAULT_GATES = Gates(std_xy=0.02e-3, std_theta=math.radians(0.2), change_xy=2.0e-3,
+                      change_theta=math.radians(2.0), residual=1.0e-3)
+DEFAULT_ANGLE = math.radians(90.0)
+DEFAULT_VIEW_MARGIN = 1.5e-3  #: clearance of the predicted dot centre from the border [m]
+MAX_MOVE = 20e-3
+DEFAULT_MOVE = 8e-3  #: the move 1 -> 2 when the view allows it [m]
+DEFAULT_EXTRA = 30  #: extra configurations for the fit: with 10 repeats, 61 in all
+#: the extras put the dot within this fraction of the usable view (room for the robot's
+#: error to change as the arm turns about the dot)
+EXTRA_FILL = 0.6
+
+
+@dataclass(frozen=True)
+class Config:
+    """One planned configuration: its role ('locate', '1', '2', '3', 'extra'), repeat
+    (0-based; -1 for locate and extras), joints [rad | m], the dot predicted in v [m]."""
+
+    role: str
+    repeat: int
+    q: np.ndarray
+    predicted_v: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class CameraSetup:
+    """Everything the run needs, planned before the first motion."""
+
+    tool: str
+    dot: str
+    T_e_v: np.ndarray  # the database's TCF now
+    z_sign: int
+    model: CameraModel
+    method: str
+    gates: Gates
+    repeats: int
+    move: float
+    angle: float
+    extra: int
+    spread: float
+    speed: float
+    margin: float
+    q_approach: np.ndarray
+    q_retract: np.ndarray
+    configs: list[Config]
+
+
+def _camera(opts: StageOptions, context: StageContext) -> str:
+    tools = context.robot.tools
+    cams = [n for n, t in tools.items() if t.kind == "camera"]
+    tool = opts.name("tool", cams[0] if len(cams) == 1 else None)
+    if tool is None:
+        raise CalibrationError(f"camera_tcf: name the camera with `tool:` (cameras: "
+                               f"{', '.join(cams) or 'none'})")
+    if tool not in tools or tools[tool].kind != "camera":
+        raise CalibrationError(f"camera_tcf: {tool!r} is not a camera tool of the cell "
+                               f"(cameras: {', '.join(cams) or 'none'})")
+    return tool
+
+
+def _dot(opts: StageOptions, context: StageContext) -> str:
+    frames = context.db.frames()
+    default = "cal_dot" if "cal_dot" in frames else None
+    dot = opts.name("dot", default)
+    if dot is None:
+        raise CalibrationError("camera_tcf: name the calibration dot with `dot:` (a frame of "
+                               "kind feature)")
+    if dot not in frames:
+        raise CalibrationError(f"camera_tcf: the cell has no frame {dot!r}")
+    if frames[dot].kind != "feature":
+        raise CalibrationError(f"camera_tcf: {dot!r} is a {frames[dot].kind}, not a feature "
+                               "(the dot the camera looks at)")
+    return dot
+
+
+def _halves(model: CameraModel, margin: float) -> tuple[float, float]:
+    """Half the view the dot centre may use, along X_v and Y_v [m]."""
+    sx, sy = model.pixel_size_xy
+    w, h = model.image_size
+    return (w - 1) / 2 * sx - margin, (h - 1) / 2 * sy - margin
+
+
+def previous_dot(context: StageContext, tool: str, dot: str) -> tuple[float, float] | None:
+    """Where the last accepted camera_tcf run of `tool` on `dot` located the dot in m
+    (x, y) [m], if the camera's TCF is still the one it wrote; else None."""
+    for rev in reversed(context.db.history(tool)):
+        data = rev.data or {}
+        if data.get("stage") != "camera_tcf" or data.get("dot") != dot:
+            return None  # a later manual or other change: start from the database's dot
+        dot_m = (data.get("lsq") or {}).get("dot_m")
+        return None if dot_m is None else (float(dot_m[0]), float(dot_m[1]))
+    return None
+
+
+def plan_camera(options: dict[str, Any], context: StageContext,
+                dot_xy: tuple[float, float] | None = None) -> CameraSetup:
+    """Check the options and plan every configuration (no motion). `dot_xy` [m]: where
+    the robot has seen the dot in m (x, y), replacing the database's x, y."""
+    opts = StageOptions("camera_tcf", options, OPTIONS)
+    tool, dot = _camera(opts, context), _dot(opts, context)
+    robot = context.robot
+    T_e_v = robot.T_e_tcf(tool)
+    zz = float(T_e_v[2, 2])
+    if abs(zz) < math.cos(MAX_TILT):
+        raise CalibrationError(f"camera_tcf: the TCF Z of {tool!r} is {math.degrees(math.acos(min(1.0, abs(zz)))):.3f}° "
+                               f"from the flange Z; the method needs them parallel (at most "
+                               f"{math.degrees(MAX_TILT):.2f}°)")
+    z_sign = 1 if zz > 0 else -1
+    model = CameraModel.from_tool(robot.tools[tool].params)
+    margin = opts.quantity("view_margin", DEFAULT_VIEW_MARGIN, "length", 0.0, 0.05)
+    hx, hy = _halves(model, margin)
+    if hx <= 0 or hy <= 0:
+        raise CalibrationError(f"camera_tcf: a view margin of {margin * 1e3:.2f} mm leaves no "
+                               f"room in the {model.field_of_view[0] * 1e3:.1f} x "
+                               f"{model.field_of_view[1] * 1e3:.1f} mm view")
+    R_e_v = T_e_v[:3, :3]
+    w = -R_e_v[0, :2]  # the dot's image motion per unit flange move along X_e, in v
+    w = w / max(np.linalg.norm(w), 1e-12)
+    fit = 2.0 * min(hx / max(abs(w[0]), 1e-12), hy / max(abs(w[1]), 1e-12))
+    move = opts.quantity("move", min(fit, DEFAULT_MOVE), "length", MIN_MOVE, MAX_MOVE)
+    if move > fit + 1e-12:
+        raise CalibrationError(f"camera_tcf: a move of {move * 1e3:.3f} mm takes the dot out "
+                               f"of the view (at most {fit * 1e3:.3f} mm with a view margin of "
+                               f"{margin * 1e3:.2f} mm): shorten `move`")
+    angle = opts.quantity("angle", DEFAULT_ANGLE, "angle", -math.pi, math.pi)
+    if abs(angle) < MIN_ROTATION:
+        raise CalibrationError(f"camera_tcf: a turn of {math.degrees(angle):.3f}° is too small "
+                               f"(at least {math.degrees(MIN_ROTATION):.1f}°, by "
+                               f"{math.degrees(MIN_ROTATION - abs(angle)):.3f}°): turn farther")
+    repeats = opts.integer("repeats", 10, 1, 1000)
+    extra = opts.integer("extra", DEFAULT_EXTRA, 0, 1000)
+    spread = opts.quantity("spread", abs(angle), "angle", 0.0, 2 * math.pi)
+    method = opts.choice("method", "lsq", ("lsq", "closed_form"))
+    speed = opts.percent("speed", SPEED_SCALE)
+    gates = opts.gates(DEFAULT_GATES)
+
+    T_m_dot = robot.T_m_frame(dot)
+    if dot_xy is None:
+        dot_xy = previous_dot(context, tool, dot)
+    if dot_xy is not None:
+        T_m_dot = T_m_dot.copy()
+        T_m_dot[:2, 3] = dot_xy
+    T_c = tcf_on_target(T_m_dot)  # the TCF on the dot, dot at the image centre
+    shift = np.array([w[0], w[1], 0.0]) * move / 2
+    T1 = T_c @ se3.trans(*shift)
+    q_approach = solve(robot, lift(T_c, APPROACH), tool, context.q, "the approach above the dot")
+    q_loc = solve(robot, T_c, tool, q_approach, "the camera over the dot")
+    q1 = solve(robot, T1, tool, q_loc, "configuration 1")
+    T_m_e1 = robot.robot.fk(q1)
+    q2 = solve(robot, T_m_e1 @ se3.trans(move, 0.0, 0.0) @ T_e_v, tool, q1, "configuration 2")
+    q3 = solve(robot, turn_about(T_c, angle) @ T_c, tool, q1, "configuration 3")
+    T = [robot.robot.fk(q) for q in (q1, q2, q3)]
+    check_triple(T, MIN_MOVE, MIN_ROTATION)
+    configs = [Config("locate", -1, q_loc, (0.0, 0.0))]
+    for r in range(repeats):
+        configs += [Config("1", r, q1, (0.0, 0.0)), Config("2", r, q2, (0.0, 0.0)),
+                    Config("3", r, q3, (0.0, 0.0))]
+    q_prev = q3
+    for k in range(extra):
+        a = math.copysign(spread * (k + 0.5) / extra, angle)
+        phi = 2.399963 * k  # golden angle: image positions spread over an ellipse
+        r = EXTRA_FILL * math.sqrt((k + 0.5) / extra)
+        s = np.array([hx * r * math.cos(phi), hy * r * math.sin(phi), 0.0])
+        q_prev = solve(robot, turn_about(T_c, a) @ T_c @ se3.trans(*s), tool, q_prev,
+                       f"extra configuration {k + 1}")
+        configs.append(Config("extra", -1, q_prev, (0.0, 0.0)))
+    p_dot = T_m_dot[:, 3]
+    out = []
+    for i, c in enumerate(configs):
+        v = se3.inv(robot.robot.fk(c.q) @ T_e_v) @ p_dot
+        if abs(v[0]) > hx + 1e-9 or abs(v[1]) > hy + 1e-9:
+            over = max(abs(v[0]) - hx, abs(v[1]) - hy)
+            raise CalibrationError(f"camera_tcf: at configuration {c.role} the dot would be "
+                                   f"{over * 1e3:.3f} mm beyond the view (margin "
+                                   f"{margin * 1e3:.2f} mm): shorten `move` or lower "
+                                   "`view_margin`")
+        out.append(Config(c.role, c.repeat, c.q, (float(v[0]), float(v[1]))))
+    q_retract = solve(robot, lift(robot.fk_tcf(out[-1].q, tool), APPROACH), tool, out[-1].q,
+                      "the retract above the dot")
+    return CameraSetup(tool, dot, T_e_v, z_sign, model, method, gates, repeats, move, angle,
+                       extra, spread, speed, margin, q_approach, q_retract, out)
+
+
+class CameraTcfStage(CalibrationStage):
+    """The camera TCF stage (module docstring)."""
+
+    name = "camera_tcf"
+
+    def check(self, options: dict[str, Any], context: StageContext) -> np.ndarray:
+        return plan_camera(options, context).q_retract
+
+    def run(self, options: dict[str, Any], context: StageContext) -> Correction:
+        if context.controller is None:
+            raise CalibrationError("camera_tcf: running needs a controller")
+        t_start = time.perf_counter()
+        setup = plan_camera(options, context)
+        robot, ctrl = context.robot, context.controller
+        try:
+            camera = ctrl.sensor(setup.tool)
+        except RoblineError as exc:
+            raise CalibrationError(f"camera_tcf: {exc}") from None
+        mover = Mover(robot, ctrl, setup.speed)
+        capture_time = [0.0]
+
+        def look(role: str) -> tuple[np.ndarray, np.ndarray, tuple[float, float]]:
+            t0 = time.perf_counter()
+            image = camera.capture()
+            capture_time[0] += time.perf_counter() - t0
+            try:
+                m = find_dot(image)
+            except CameraError as exc:
+                raise CalibrationError(f"camera_tcf: configuration {role}: {exc}; nothing "
+                                       "was changed") from None
+            q = ctrl.joints()
+            v = setup.model.pixel_to_vision(m.x_px, m.y_px)
+            return q, robot.robot.fk(q), (float(v[0]), float(v[1]))
+
+        mover.go(setup.q_approach, "the approach above the dot")
+        mover.go(setup.configs[0].q, "the camera over the dot")
+        q0, T0, v0 = look("locate")
+        p = T0 @ setup.T_e_v @ np.array([v0[0], v0[1], 0.0, 1.0])
+        setup = plan_camera(options, StageContext(context.db, robot, ctrl, q0),
+                            (float(p[0]), float(p[1])))
+        readings: list[dict[str, Any]] = [dict(role="locate", repeat=-1, q=q0, T_m_e=T0, v=v0)]
+        for c in setup.configs[1:]:
+            mover.go(c.q, f"configuration {c.role}")
+            q, T, v = look(c.role)
+            readings.append(dict(role=c.role, repeat=c.repeat, q=q, T_m_e=T, v=v))
+        mover.go(setup.q_retract, "the retract above the dot")
+        return camera_correction(setup, readings, mover.motion_time,
+                                 time.perf_counter() - t_start - capture_time[0])
+
+
+def camera_correction(setup: CameraSetup, readings: list[dict[str, Any]], motion_time: float,
+                      compute_time: float) -> Correction:
+    """Solve the readings (closed form per repeat, least squares over all), gate, and
+    build the correction."""
+    z = float(setup.T_e_v[2, 3])
+    rows, residuals = [], []
+    for r in range(setup.repeats):
+        trio = {d["role"]: d for d in readings if d["repeat"] == r}
+        cf = camera_tcf([trio[k]["T_m_e"] for k in "123"], [trio[k]["v"] for k in "123"], z,
+                        z_sign=setup.z_sign)
+        rows.append([cf.x, cf.y, cf.theta])
+        residuals.append([cf.residual, cf.scale_residual])
+    fit = fit_camera_tcf([d["T_m_e"] for d in readings], [d["v"] for d in readings], z,
+                         z_sign=setup.z_sign)
+    a = np.array(rows)
+    a[:, 2] = fit.theta + np.array([wrap(t - fit.theta) for t in a[:, 2]])
+    stats = population_stats(a)
+    if setup.method == "lsq":
+        x, y, theta = fit.x, fit.y, fit.theta
+    else:
+        x, y, theta = (float(v) for v in stats.mean)
+    old = (float(setup.T_e_v[0, 3]), float(setup.T_e_v[1, 3]), angle_of(setup.T_e_v[:3, :3]))
+    change = (math.hypot(x - old[0], y - old[1]), abs(wrap(theta - old[2])))
+    std = [float(s) for s in stats.std] if setup.repeats > 1 else None
+    passed = check_gates("camera_tcf", setup.gates, std, change, fit.residual_rms)
+    F = np.diag([1.0, float(setup.z_sign), float(setup.z_sign)])
+    T_new = se3.pose(se3.rot_z(theta) @ F, (x, y, z))
+    reason = (f"camera TCF of {setup.tool!r} ({setup.method}, {len(readings)} configurations, "
+              f"{setup.repeats} repeats): x {x * 1e3:.4f} y {y * 1e3:.4f} mm theta "
+              f"{math.degrees(theta):.4f} deg; moved {change[0] * 1e3:.4f} mm, "
+              f"{math.degrees(change[1]):.4f} deg")
+    data = {
+        "units": "m, rad", "tool": setup.tool, "frame": setup.tool, "dot": setup.dot,
+        "method": setup.method, "z": z, "z_sign": setup.z_sign,
+        "old": list(old), "new": [x, y, theta], "change": list(change),
+        "closed_form": {"samples": rows, "residuals": residuals,
+                        "mean": [float(v) for v in stats.mean],
+                        "std": [float(v) for v in stats.std]},
+        "lsq": {"x": fit.x, "y": fit.y, "theta": fit.theta,
+                "std": [fit.std_x, fit.std_y, fit.std_theta],
+                "residual_rms": fit.residual_rms, "n": fit.n_configurations,
+                "iterations": fit.iterations, "dot_m": [float(v) for v in fit.dot_m]},
+        "readings": [{"role": d["role"], "repeat": d["repeat"], "q": d["q"], "v": list(d["v"]),
+                      "T_m_e": d["T_m_e"]} for d in readings],
+        "settings": {"repeats": setup.repeats, "move": setup.move, "angle": setup.angle,
+                     "extra": setup.extra, "spread": setup.spread, "speed": setup.speed,
+                     "view_margin": setup.margin},
+        "gates": passed, "motion_time": motion_time, "compute_time": compute_time,
+    }
+    return Correction("camera_tcf", {setup.tool: T_new}, reason, data)
+
+
+__all__ = ["CameraSetup", "CameraTcfStage", "camera_correction", "plan_camera"]

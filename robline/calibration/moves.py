@@ -1,0 +1,76 @@
+"""A stage's own robot moves: IK against the live database, Ruckig joint moves, motion time.
+
+Stages plan every configuration before the first motion (so a set-up that cannot be
+reached is refused with nothing moved) and run them as rest-to-rest joint moves at a
+speed scale of the joint limits. A stop request ends the stage with an error.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any
+
+import numpy as np
+
+from robline.calibration.stage import CalibrationError
+from robline.errors import RoblineError
+from robline.geometry import se3
+from robline.trajectory.joint import plan_joint_move
+
+#: default speed scale of a stage's joint moves (of the cell's joint limits) [-]
+SPEED_SCALE = 0.5
+#: height of the approach and retract above the first configuration [m]
+APPROACH = 20e-3
+
+
+def solve(robot: Any, T_m_tcf: np.ndarray, tool: str, seed: np.ndarray, what: str) -> np.ndarray:
+    """Joints [rad | m] that put `tool`'s TCF (as the database has it) at `T_m_tcf`."""
+    try:
+        return np.asarray(robot.ik_tcf(T_m_tcf, tool, seed).q, dtype=float)
+    except RoblineError as exc:
+        raise CalibrationError(f"{what} cannot be reached: {exc}") from None
+
+
+def turn_about(T_m_point: np.ndarray, angle: float) -> np.ndarray:
+    """The rigid motion turning by `angle` [rad] about the Z axis of `T_m_point` (a 4x4
+    to pre-multiply a pose with): `T_m_point Rz(angle) T_m_point^-1`."""
+    return T_m_point @ se3.pose(se3.rot_z(angle), (0.0, 0.0, 0.0)) @ se3.inv(T_m_point)
+
+
+class Mover:
+    """Runs joint moves on a controller and adds up the motion and computing time [s]."""
+
+    def __init__(self, robot: Any, controller: Any, scale: float = SPEED_SCALE) -> None:
+        self.robot = robot
+        self.controller = controller
+        self.scale = scale
+        self.motion_time = 0.0  #: [s] the controller's time for the moves
+        self.moves = 0
+        self._t0 = time.perf_counter()
+
+    def go(self, q_goal: np.ndarray, what: str) -> np.ndarray:
+        """Move to `q_goal`; the joints the controller then reports [rad | m]."""
+        q0 = self.controller.joints()
+        try:
+            traj = plan_joint_move(q0, q_goal, self.robot.robot.limits, self.scale)
+        except RoblineError as exc:
+            raise CalibrationError(f"the move to {what} cannot be planned: {exc}") from None
+        result = self.controller.execute(traj)
+        self.motion_time += result.duration
+        self.moves += 1
+        if result.stopped:
+            raise CalibrationError(f"stopped during the move to {what}: nothing was changed")
+        return self.controller.joints()
+
+    def elapsed(self) -> float:
+        """Wall-clock time since the mover was made [s]."""
+        return time.perf_counter() - self._t0
+
+
+def angle_of(R: np.ndarray) -> float:
+    """The rotation about Z of a rotation whose Z axis is (anti)parallel to Z [rad]."""
+    return math.atan2(float(R[1, 0]), float(R[0, 0]))
+
+
+__all__ = ["APPROACH", "Mover", "SPEED_SCALE", "angle_of", "solve", "turn_about"]
