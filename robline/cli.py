@@ -34,6 +34,7 @@ examples:
   robline db show --db scara.db                             frames, tools, robot
   robline db show --db scara.db --frame a_region/a1         one frame, in world
   robline db set p_ref --db scara.db --xyz 10 10.2 12 --reason "re-measured"
+  robline calibrate camera_tcf --db scara.db               calibrate the camera TCF
   robline db history p_ref --db scara.db                    what changed, when
   robline db rollback 1 --db scara.db --reason "undo"       back to revision 1
   robline db export --db scara.db -o cell.yaml              back to a cell file
@@ -48,7 +49,7 @@ Lengths on the command line are in mm, angles in deg.
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every robline command."""
-    from robline import cli_db, cli_robot, cli_run
+    from robline import cli_calibrate, cli_db, cli_robot, cli_run
 
     parser = argparse.ArgumentParser(
         prog="robline", description=DESCRIPTION, epilog=EPILOG,
@@ -58,6 +59,7 @@ def build_parser() -> argparse.ArgumentParser:
                         help="log more (-v info, -vv debug)")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     cli_run.add_commands(sub)
+    cli_calibrate.add_commands(sub)
     cli_db.add_commands(sub)
     cli_robot.add_commands(sub, cli_db.db_path)
     return parser

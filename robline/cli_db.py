@@ -184,6 +184,12 @@ def _history(args: argparse.Namespace) -> int:
                     for r in revs]
             print(table(["rev", "time (UTC)", "source", "frames", "changed", "reason"], rows,
                         right=[0, 3]))
+            from robline.cli_calibrate import calibration_summary
+
+            stats = [(r.id, calibration_summary(r.data)) for r in revs if r.source == "calibration"]
+            for rev, line in stats:
+                if line:
+                    print(f"  rev {rev}: {line}")
     return 0
 
 

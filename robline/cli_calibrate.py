@@ -1,0 +1,172 @@
+"""`robline calibrate STAGE`: run one calibration stage on the virtual cell, show the paper's
+table (Table I for the camera, II for the tablet), and write the correction to the database.
+
+A stage that fails a gate, loses its dot or stylus, or is stopped leaves the database as it
+was (exit 1); bad options are refused before the robot moves (exit 2).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from robline.cli_format import table
+from robline.errors import RoblineError
+
+MM, DEG = 1e3, 180.0 / math.pi
+
+EPILOG = """\
+examples:
+  robline calibrate camera_tcf --db scara.db                 the camera TCF (x, y, theta)
+  robline calibrate camera_tcf --db scara.db -o repeats=5 -o extra=0 --dry-run
+  robline calibrate tablet_tcf --tool vacuum --db scara.db   the vacuum TCF on the tablet
+  robline db history --db scara.db                           each run with its statistics
+
+Options (-o KEY=VALUE, the same as a task's calibrate step; lengths mm, angles deg):
+  camera_tcf: tool, dot, repeats (10), move (8 mm), angle (90), extra (30), spread,
+              method (lsq | closed_form), speed (50%), view_margin (1.5 mm),
+              max_std {xy, theta}, max_change {xy, theta}, max_residual
+"""
+
+
+def add_commands(sub: argparse._SubParsersAction) -> None:
+    """Register `calibrate`."""
+    p = sub.add_parser("calibrate", help="run a calibration stage and update the database",
+                       description=__doc__, epilog=EPILOG,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("stage", help="the stage: camera_tcf, tablet_tcf, tcf_z")
+    p.add_argument("--db", required=True, help="the cell database to calibrate and update")
+    p.add_argument("--tool", help="the tool to calibrate (default: the stage's own choice)")
+    p.add_argument("-o", "--option", action="append", default=[], metavar="KEY=VALUE",
+                   help="a stage option (YAML value), e.g. -o repeats=5 -o 'max_std={xy: 0.01}'")
+    p.add_argument("--seed", type=int, help="seed of the virtual cell (default: the cell's)")
+    p.add_argument("--dry-run", action="store_true",
+                   help="measure and show the result, but do not change the database")
+    p.add_argument("--json", help="write the correction (statistics, raw samples) here as JSON")
+    p.set_defaults(run=_calibrate)
+
+
+def parse_options(items: list[str], tool: str | None) -> dict[str, Any]:
+    """`KEY=VALUE` strings (YAML values) as a stage's options."""
+    out: dict[str, Any] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise RoblineError(f"-o {item!r}: write an option as KEY=VALUE, e.g. -o repeats=5")
+        try:
+            out[key.strip()] = yaml.safe_load(value)
+        except yaml.YAMLError as exc:
+            raise RoblineError(f"-o {item!r}: the value is not valid YAML ({exc})") from None
+    if tool is not None:
+        out["tool"] = tool
+    return out
+
+
+def _calibrate(args: argparse.Namespace) -> int:
+    from robline.calibration.stage import (CalibrationError, StageContext, apply_correction,
+                                           get_stage)
+    from robline.cell.db import CellDatabase
+    from robline.robot.cell_robot import CellRobot
+    from robline.sim import VirtualCell
+
+    if not Path(args.db).exists():
+        raise RoblineError(f"{args.db} does not exist: build it with `robline db init CELL.yaml "
+                           f"--db {args.db}`")
+    options = parse_options(args.option, args.tool)
+    stage = get_stage(args.stage)
+    with CellDatabase.open(args.db) as db:
+        robot = CellRobot(db)
+        cell = VirtualCell(db.spec(revision=1), seed=args.seed)
+        stage.check(options, StageContext(db, robot, None, cell.joints()))
+        print(f"robline calibrate {args.stage}: database {args.db} (revision {db.head()}); "
+              f"virtual cell seed {cell.seed}", flush=True)
+        try:
+            correction = stage.run(options, StageContext(db, robot, cell, cell.joints()))
+        except CalibrationError as exc:
+            print(f"robline: {exc}")
+            return 1
+        print()
+        print("\n".join(tcf_report(correction.data)))
+        if args.json:
+            Path(args.json).write_text(json.dumps(_plain(correction.data), indent=2),
+                                       encoding="utf-8")
+            print(f"wrote {args.json}")
+        if args.dry_run:
+            print("\n--dry-run: the database is unchanged")
+            return 0
+        rev = apply_correction(db, correction)
+        print(f"\nrevision {rev}: {correction.reason}")
+    return 0
+
+
+def _plain(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {k: _plain(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_plain(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    if isinstance(x, np.generic):
+        return x.item()
+    return x
+
+
+def tcf_report(data: dict[str, Any]) -> list[str]:
+    """The paper's table (each repeat x, y[, theta], then mean and population standard
+    deviation), the least-squares fit with its uncertainties, old -> new, gates, times."""
+    cf = data["closed_form"]
+    samples = np.asarray(cf["samples"], dtype=float)
+    angle = samples.shape[1] > 2
+    heads = ["test", "X [mm]", "Y [mm]"] + (["theta [deg]"] if angle else [])
+
+    def row(label: str, v: Any) -> list[str]:
+        out = [label, f"{v[0] * MM:.6f}", f"{v[1] * MM:.6f}"]
+        return out + ([f"{v[2] * DEG:.6f}"] if angle else [])
+
+    rows = [row(str(i + 1), s) for i, s in enumerate(samples)]
+    rows.append(row("average", cf["mean"]))
+    rows.append(row("std (pop.)", cf["std"]))
+    lsq = data["lsq"]
+    fit = [lsq["x"], lsq["y"]] + ([lsq["theta"]] if angle else [])
+    rows.append(row(f"fit ({lsq['n']} cfg)", fit))
+    rows.append(row("fit std", lsq["std"]))
+    what = "camera" if angle else "tool"
+    lines = [f"{data['stage'] if 'stage' in data else ''} {what} TCF of {data['tool']!r}: closed form "
+             f"per repeat (paper eqs. {'5-11' if angle else '12-23'}) and the least-squares fit "
+             "over every configuration".strip(),
+             table(heads, rows, right=list(range(1, len(heads))))]
+    old, new = data["old"], data["new"]
+    lines.append(f"written ({data['method']}): x {new[0] * MM:.4f} y {new[1] * MM:.4f} mm"
+                 + (f" theta {new[2] * DEG:.4f} deg" if angle else "")
+                 + f"   was x {old[0] * MM:.4f} y {old[1] * MM:.4f} mm"
+                 + (f" theta {old[2] * DEG:.4f} deg" if angle else "")
+                 + f"   (moved {data['change'][0] * MM:.4f} mm"
+                 + (f", {data['change'][1] * DEG:.4f} deg)" if angle else ")"))
+    lines.append(f"fit residual {lsq['residual_rms'] * MM:.4f} mm RMS; gates passed: "
+                 + "; ".join(data.get("gates", [])))
+    lines.append(f"robot motion {data['motion_time']:.1f} s, computing {data['compute_time']:.2f} s")
+    return lines
+
+
+def calibration_summary(data: dict[str, Any]) -> str:
+    """One line for `robline db history`: a TCF run's result and its statistics."""
+    if not isinstance(data, dict) or "closed_form" not in data or "lsq" not in data:
+        return ""
+    std = data["closed_form"]["std"]
+    lsq = data["lsq"]
+    angle = len(std) > 2
+    return (f"{data.get('stage', '')} {data.get('tool', '')}: {lsq['n']} configurations, "
+            f"{len(data['closed_form']['samples'])} repeats; repeats std x {std[0] * MM:.4f} "
+            f"y {std[1] * MM:.4f} mm" + (f" theta {std[2] * DEG:.4f} deg" if angle else "")
+            + f"; fit std x {lsq['std'][0] * MM:.4f} y {lsq['std'][1] * MM:.4f} mm"
+            + (f" theta {lsq['std'][2] * DEG:.4f} deg" if angle else "")
+            + f"; residual {lsq['residual_rms'] * MM:.4f} mm")
+
+
+__all__ = ["add_commands", "calibration_summary", "parse_options", "tcf_report"]
