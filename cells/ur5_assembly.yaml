@@ -61,7 +61,7 @@ frames:
   cal_plate: {kind: fixture, xyz: [500, -50, 2], shape: {box: [60, 60, 4]}}
   cal_dot:   {kind: feature, parent: cal_plate, xyz: [0, 0, 2]}
   tablet:    {kind: fixture, xyz: [500, 50, 5], shape: {box: [150, 150, 10]}}
-  tablet_ref: {kind: reference, parent: tablet, xyz: [0, 0, 5]}
+  tablet_ref: {kind: reference, parent: tablet, xyz: [0, 0, 5], device: tablet}   # D: on the face, Z out of it
 
 parts:                             # part frames at the bottom centre; grip targets on top
   chip1:
@@ -139,3 +139,14 @@ simulation:                        # the virtual cell's truth (robline/sim/schem
     depth_of_field: 2.0            # [mm] a dot this near the object plane is in focus
     defocus_blur: 1.0              # [px per mm] extra blur sigma per mm of |z| beyond the depth of field
     view_depth: 10.0               # [mm] a dot farther off the object plane is not imaged
+  tablet:                          # the digitizing tablet and its stylus (robline/sim/tablet.py)
+    resolution: "0.001 in"         # one count (0.0254 mm): readings are rounded to it
+    accuracy: "0.01 in"            # largest |smooth distortion| of the readings over the active area (0.254 mm),
+                                   # a degree-2 field drawn per seed, its maximum a fraction 0.5..1 of this (ideal: 0)
+    noise_sigma: 0.0025            # [mm] reading jitter per axis (ideal: 0)
+    reading_height: 5.0            # [mm] the stylus centre is read up to this above the face (and 1 mm below it)
+    edge_margin: 5.0               # [mm] active area = the tablet fixture's footprint shrunk by this
+    probe_misalignment: 0.05       # [mm] stylus centre off its tool's axis, uniform within +-this per axis (ideal: 0);
+                                   # turning the probe 180 deg negates it. Explicit: tools: {stylus: {xyz: [x, y, 0]}}
+  touch:                           # touch-off, the guarded move (robline/sim/touch.py)
+    trip_noise: 0.002              # [mm] sigma of the height above the surface where the contact switch trips (ideal: 0)

@@ -32,6 +32,13 @@ Options (-o KEY=VALUE, the same as a task's calibrate step; lengths mm, angles d
   camera_tcf: tool, dot, repeats (10), move (8 mm), angle (90), extra (30), spread,
               method (lsq | closed_form), speed (50%), view_margin (1.5 mm),
               max_std {xy, theta}, max_change {xy, theta}, max_residual
+  tablet_tcf: tool, probe, tablet, repeats (10), move (20 mm), angle (90), extra (5),
+              spread, turn_probe (true), hover (2 mm), edge_margin (10 mm), method, speed,
+              max_std {xy}, max_change {xy}, max_residual
+  tcf_z:      tool, camera (or none), at (cal_dot), offset ([15, 0] mm), repeats (5),
+              z_vac (skip the touch-off), clearance, overtravel, touch_speed (5 mm/s),
+              focus_range (6 mm), focus_step (0.5 mm), speed, max_std_z, max_change_z,
+              max_focus_mismatch
 """
 
 
@@ -92,9 +99,10 @@ def _calibrate(args: argparse.Namespace) -> int:
             print(f"robline: {exc}")
             return 1
         print()
-        print("\n".join(tcf_report(correction.data)))
+        report = tcf_report if "closed_form" in correction.data else z_report
+        print("\n".join(report(correction.data)))
         if args.json:
-            Path(args.json).write_text(json.dumps(_plain(correction.data), indent=2),
+            Path(args.json).write_text(json.dumps(plain_json(correction.data), indent=2),
                                        encoding="utf-8")
             print(f"wrote {args.json}")
         if args.dry_run:
@@ -105,11 +113,11 @@ def _calibrate(args: argparse.Namespace) -> int:
     return 0
 
 
-def _plain(x: Any) -> Any:
+def plain_json(x: Any) -> Any:
     if isinstance(x, dict):
-        return {k: _plain(v) for k, v in x.items()}
+        return {k: plain_json(v) for k, v in x.items()}
     if isinstance(x, (list, tuple)):
-        return [_plain(v) for v in x]
+        return [plain_json(v) for v in x]
     if isinstance(x, np.ndarray):
         return x.tolist()
     if isinstance(x, np.generic):
@@ -154,8 +162,39 @@ def tcf_report(data: dict[str, Any]) -> list[str]:
     return lines
 
 
+def z_report(data: dict[str, Any]) -> list[str]:
+    """The tcf_z stage's result: the touch-offs, the focus scan, old -> new z."""
+    lines = []
+    h = data.get("touch_heights") or []
+    if h:
+        lines.append(f"touch-offs of {data['tool']!r} on {data['at']!r}: flange height Z_LJF1 "
+                     f"{np.mean(h) * MM:.4f} mm, population std {np.std(h) * MM:.4f} mm over "
+                     f"{len(h)} touches")
+    old, new = data["z_vac"]
+    lines.append(f"Z of {data['tool']!r}: {old * MM:.4f} -> {new * MM:.4f} mm "
+                 f"({(new - old) * MM:+.4f} mm){'' if h else ' (given)'}")
+    if data.get("camera"):
+        lines.append(f"focus scan of {data['camera']!r}: {len(data['focus_curve_px2'])} heights, "
+                     f"best focus {data['focus_centre'] * MM:+.4f} mm from the database's object "
+                     f"plane (mirror mismatch {data['focus_mismatch']:.3f} px²); Z_LJF2 "
+                     f"{data['z_ljf2'] * MM:.4f} mm")
+        old, new = data["z_cam"]
+        lines.append(f"Z of {data['camera']!r} (Z_vac + Z_LJF2 - Z_LJF1): {old * MM:.4f} -> "
+                     f"{new * MM:.4f} mm ({(new - old) * MM:+.4f} mm)")
+    lines.append(f"robot motion {data['motion_time']:.1f} s, computing {data['compute_time']:.2f} s")
+    return lines
+
+
 def calibration_summary(data: dict[str, Any]) -> str:
     """One line for `robline db history`: a TCF run's result and its statistics."""
+    if isinstance(data, dict) and data.get("stage") == "tcf_z":
+        out = f"tcf_z {data.get('tool', '')}: z {data['z_vac'][1] * MM:.4f} mm"
+        if data.get("touch_heights"):
+            out += (f" ({len(data['touch_heights'])} touches, std "
+                    f"{np.std(data['touch_heights']) * MM:.4f} mm)")
+        if data.get("camera"):
+            out += f"; {data['camera']} z {data['z_cam'][1] * MM:.4f} mm (focus)"
+        return out
     if not isinstance(data, dict) or "closed_form" not in data or "lsq" not in data:
         return ""
     std = data["closed_form"]["std"]
@@ -169,4 +208,5 @@ def calibration_summary(data: dict[str, Any]) -> str:
             + f"; residual {lsq['residual_rms'] * MM:.4f} mm")
 
 
-__all__ = ["add_commands", "calibration_summary", "parse_options", "tcf_report"]
+__all__ = ["add_commands", "calibration_summary", "parse_options", "plain_json", "tcf_report",
+           "z_report"]

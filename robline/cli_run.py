@@ -19,6 +19,7 @@ from robline.cell.db import CellDatabase
 from robline.cell.loader import load_cell
 from robline.cell.spec import CellSpec
 from robline.cell.yamlio import load_marked_file, locate
+from robline.cli_calibrate import plain_json
 from robline.cli_format import table
 from robline.errors import DatabaseError, RoblineError, TaskFileError
 from robline.geometry import DEG, MM
@@ -205,7 +206,7 @@ def _run(args: argparse.Namespace) -> int:
         _print_errors(result.plan.errors)
         print(f"{args.task}: {len(result.plan.errors)} problem(s); nothing moved", file=sys.stderr)
         return 2
-    _print_run(result, placements)
+    _print_run(result, placements, _placed_parts(script))
     try:
         if args.report:
             Path(args.report).write_text(json.dumps(report, indent=2), encoding="utf-8")
@@ -229,7 +230,7 @@ def _placed_parts(script: TaskScript) -> set[str]:
     return {s.part for s in script.steps if isinstance(s, Place)}
 
 
-def _print_run(result: RunResult, placements) -> None:
+def _print_run(result: RunResult, placements, placed_parts: set[str]) -> None:
     print()
     if result.stopped:
         print(f"stopped: {result.stopped}")
@@ -237,6 +238,16 @@ def _print_run(result: RunResult, placements) -> None:
              "; ".join(r.events)] for r in result.steps]
     print(table(["step", "what", "rev", "planned [s]", "executed [s]", "events"], rows,
                 right=[0, 2, 3, 4]))
+    from robline.cli_calibrate import calibration_summary
+
+    done = [(rev, {**data, "stage": stage}) for r in result.steps for rev, stage, data in r.calibrations]
+    if done:
+        print("\ncalibrations (robline db history shows them again; --report has every sample):")
+        for rev, data in done:
+            print(f"  rev {rev}: {calibration_summary(data)}")
+    placements = [p for p in placements if p.part in placed_parts]
+    if not placements:
+        return
     print()
     rows = []
     for p in placements:
@@ -260,7 +271,9 @@ def _report(script: TaskScript, result: RunResult, placements, args) -> dict:
         "executed_cycle_time_s": sum(r.executed_s for r in result.steps),
         "planning_profile_s": result.plan.profile,
         "steps": [{"index": r.index + 1, "label": r.label, "revision": r.revision,
-                   "planned_s": r.planned_s, "executed_s": r.executed_s, "events": r.events}
+                   "planned_s": r.planned_s, "executed_s": r.executed_s, "events": r.events,
+                   "calibrations": [{"revision": rev, "stage": stage, "data": plain_json(data)}
+                                    for rev, stage, data in r.calibrations]}
                   for r in result.steps],
         "placements": [{"part": p.part, "hole": p.hole, "placed": p.placed,
                         "dx_mm": p.dx / MM, "dy_mm": p.dy / MM,

@@ -83,8 +83,10 @@ def get_stage(name: str) -> CalibrationStage:
 def _register() -> None:
     """Fill `STAGES` with the stage modules (imported late: they import this module)."""
     from robline.calibration.camera_stage import CameraTcfStage
+    from robline.calibration.tablet_stage import TabletTcfStage
+    from robline.calibration.z_stage import TcfZStage
 
-    for cls in (CameraTcfStage,):
+    for cls in (TcfZStage, CameraTcfStage, TabletTcfStage):
         STAGES.setdefault(cls.name, cls)
 
 

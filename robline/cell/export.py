@@ -74,6 +74,8 @@ def _attrs(frame: FrameSpec, base_dir: str, dest_dir: Path) -> dict[str, Any]:
         out["shape"] = _shape(a["shape"], base_dir, dest_dir)
     if "part" in a:
         out["part"] = a["part"]
+    if "device" in a:
+        out["device"] = a["device"]
     if "tolerance" in a:
         tol = a["tolerance"]
         out["tolerance"] = {k: (_mm(v) if k == "position" else _deg(v)) for k, v in tol.items()}

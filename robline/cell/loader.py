@@ -21,7 +21,10 @@ The format, section by section (every unknown key is an error):
     frames:
       NAME: {kind: region|reference|feature|target|fixture|frame, parent: NAME,
              xyz, rpy | rotation, size: [x, y] (region), shape (fixture),
-             tolerance: {position: mm, orientation: deg}, part: PART (target)}
+             tolerance: {position: mm, orientation: deg}, part: PART (target),
+             device: tablet (reference)}
+        # device: the measuring device whose readings are in this frame; `tablet`: the
+        #   digitizing tablet frame D, on the tablet's face, Z out of it (at most one frame)
     parts:
       NAME: {parent, xyz, rpy, shape: {box: [x, y, z]} | {cylinder: {radius, height}}
              | {sphere: {radius}} | {mesh: PATH}, targets: {NAME: {xyz, rpy, tolerance}}}
@@ -45,7 +48,7 @@ from robline.geometry import DEG
 
 POSE_KEYS = ("xyz", "rpy", "rotation")
 FRAME_KIND_KEYS = {
-    "region": ("size",), "reference": (), "feature": (), "frame": (),
+    "region": ("size",), "reference": ("device",), "feature": (), "frame": (),
     "target": ("tolerance", "part"), "fixture": ("shape",),
 }
 ALL_FRAME_KEYS = ("kind", "parent") + POSE_KEYS + tuple(k for v in FRAME_KIND_KEYS.values() for k in v)
@@ -53,6 +56,8 @@ TOOL_KIND_KEYS = {
     "camera": ("image", "pixel_size"), "vacuum": ("cup_diameter",),
     "probe": ("mounted_on",), "gripper": (),
 }
+#: what a reference frame's `device` may name: the device whose readings are in that frame
+DEVICES = ("tablet",)
 #: plausible ranges [SI] of fields whose magnitude betrays a wrong unit
 RANGES = {
     "repeatability": (1e-7, 5e-3), "pixel_size": (1e-7, 1e-3), "cup_diameter": (1e-4, 0.3),
@@ -91,6 +96,7 @@ class _CellParser:
         self.frames: dict[str, FrameSpec] = {}
         self.parent_marks: dict[str, SourceMark] = {}
         self.part_refs: list[tuple[str, SourceMark]] = []
+        self.devices: dict[str, str] = {}  # device -> the frame that carries it
 
     def claim(self, name: Any, mark: SourceMark) -> str:
         if not isinstance(name, str) or not name or "/" in name or name.strip() != name:
@@ -125,7 +131,10 @@ class _CellParser:
                 "kind", FRAME_KIND_KEYS, "frame")
             f = Fields(value, mark, f"frame {name!r} (kind {kind})",
                        optional=("kind", "parent") + POSE_KEYS + FRAME_KIND_KEYS[kind])
-            self.add(FrameSpec(name, f.string("parent", WORLD), kind, read_pose(f), self.attrs(f)),
+            attrs = self.attrs(f)
+            if "device" in attrs:
+                self.claim_device(attrs["device"], name, f.mark("device"))
+            self.add(FrameSpec(name, f.string("parent", WORLD), kind, read_pose(f), attrs),
                      f.mark("parent"))
         for name, value, mark in self.entries(top.raw("parts", MarkedMap()), top.mark("parts"), "parts"):
             f = Fields(value, mark, f"part {name!r}", required=("shape",),
@@ -244,8 +253,16 @@ class _CellParser:
         return tools
 
     # -- attributes ---------------------------------------------------------------------------
+    def claim_device(self, device: str, frame: str, mark: SourceMark) -> None:
+        if device in self.devices:
+            raise CellFileError(f"frame {self.devices[device]!r} is already the {device} frame "
+                                f"(device: {device}); a cell has one", mark)
+        self.devices[device] = frame
+
     def attrs(self, f: Fields) -> dict[str, Any]:
         out: dict[str, Any] = {}
+        if "device" in f:
+            out["device"] = f.choice("device", DEVICES)
         if "size" in f:
             out["size"] = f.vector("size", 2, "length", *RANGES["size"])
         if "shape" in f:

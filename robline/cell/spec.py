@@ -92,7 +92,8 @@ class FrameSpec:
     (`{"box": [x, y, z]}`, `{"cylinder": [radius, height]}`,
     `{"sphere": radius}`, `{"mesh": path}`), a target's `tolerance`
     (`{"position": [m], "orientation": [rad]}`) and `part` (which part goes
-    there), a region's `size` [m].
+    there), a region's `size` [m], a reference's `device` (`"tablet"`: the digitizing
+    tablet frame D, on its face with Z out of it; readings are in it).
     """
 
     name: str

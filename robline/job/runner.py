@@ -94,6 +94,8 @@ class StepRun:
     planned_s: float
     executed_s: float
     events: list[str] = field(default_factory=list)
+    #: (revision written, stage, the correction's data) of each calibration the step ran
+    calibrations: list[tuple[int, str, dict]] = field(default_factory=list)
 
 
 @dataclass
@@ -330,7 +332,9 @@ class Job:
                 raise CalibrationError(f"{item.stage}: {exc}; the database is unchanged"
                                        ) from None
             rev = apply_correction(self.db, correction)
+            run.executed_s += float(correction.data.get("motion_time", 0.0))
             run.events.append(f"{item.stage}: revision {rev}: {correction.reason}")
+            run.calibrations.append((rev, correction.stage, correction.data))
         return bool(self._stop_reason)
 
     def _where(self, index: int, runs: list[StepRun], t: Timed | None = None) -> str:

@@ -19,6 +19,12 @@ a release reports a landed part that overlaps another (`robline.sim.vacuum`).
 A motion outside the joint limits, or one that does not start at `joints()`,
 raises `ControllerError` and moves nothing. Only `robline.sim.score` (the
 report, after the fact) may look at the truth.
+
+Sensors: each camera tool (`robline.sim.camera_sensor`) and the digitizing tablet
+(`robline.sim.tablet`, "tablet" or the name of the frame with `device: tablet`).
+Touch-off (`touch`, a guarded move: `robline.sim.touch`) draws ONE repeatability
+perturbation at its start from the same stream and by the same formula as the end of a
+motion, and the robot moves under it until its tool point meets a true surface.
 """
 
 from __future__ import annotations
@@ -30,10 +36,13 @@ import numpy as np
 import pinocchio as pin
 
 from robline.cell.spec import WORLD, CellSpec
-from robline.control.controller import Controller, ControllerError, MotionResult, VacuumEvent
+from robline.control.controller import (Controller, ControllerError, MotionResult, TouchResult,
+                                        VacuumEvent)
 from robline.geometry import MM, inv, pose
 from robline.sim.camera_sensor import VirtualCamera
-from robline.sim.truth import Truth, parse_config
+from robline.sim.tablet import VirtualTablet
+from robline.sim.touch import contact_surfaces, executed_part, walk
+from robline.sim.truth import TABLET_DEVICE, Truth, parse_config
 from robline.sim.vacuum import Obstacle, PartState, Support, find_pick, land, overhang, surface_plane
 from robline.sim.world import root_of, solid
 from robline.trajectory.types import JointTrajectory
@@ -68,8 +77,9 @@ class VirtualCell(Controller):
         self.seed: int = DEFAULT_SEED if seed is None else seed  #: the seed the truth came from
         if self.seed < 0:
             raise ControllerError(f"a seed is a whole number >= 0, found {self.seed}")
-        # children 0, 1 as before; 2: the cameras' pixel noise (images never shift the robot's)
-        seeds = np.random.SeedSequence(self.seed).spawn(3)
+        # children 0: the truth, 1: repeatability, 2: the cameras' pixel noise (images never
+        # shift the robot's), 3: the tablet's reading noise, 4: the touch-off trip noise
+        seeds = np.random.SeedSequence(self.seed).spawn(5)
         if truth is None:
             truth = Truth.from_spec(spec, np.random.default_rng(seeds[0]))
         self._truth = truth
@@ -94,6 +104,9 @@ class VirtualCell(Controller):
         self._supports, self._obstacles = self._fixed_world()
         self._camera_seed = seeds[2]
         self._cameras: dict[str, VirtualCamera] = {}
+        self._tablet_rng = np.random.default_rng(seeds[3])
+        self._tablet: VirtualTablet | None = None
+        self._touch_rng = np.random.default_rng(seeds[4])
 
     def _fixed_world(self) -> tuple[list[Support], list[Obstacle]]:
         supports, obstacles = [], []
@@ -116,15 +129,7 @@ class VirtualCell(Controller):
 
     def execute(self, trajectory: JointTrajectory) -> MotionResult:
         """Run `trajectory` from the current joints; stops early at a sample if `stop()` was called."""
-        q, t = np.asarray(trajectory.q, dtype=float), np.asarray(trajectory.t, dtype=float)
-        if q.ndim != 2 or q.shape[1] != len(self._q) or len(q) == 0 or len(t) != len(q):
-            raise ControllerError(f"a trajectory needs N >= 1 samples of {len(self._q)} joints and "
-                                  f"N times; found q {q.shape}, t {t.shape}")
-        gap = float(np.max(np.abs(q[0] - self._q)))
-        if gap > START_TOL:
-            raise ControllerError(f"the trajectory starts {gap:.3g} away from the robot's joints "
-                                  f"(tolerance {START_TOL:g}): plan it from controller.joints()")
-        self._check_limits(q, "the trajectory")
+        q, t = self._checked(trajectory)
         done = len(q)  # samples executed
         for k in range(len(q)):
             if self._stop:
@@ -175,17 +180,63 @@ class VirtualCell(Controller):
         held.note = "; ".join(landing.messages)
         return VacuumEvent(tool, False, held.name, held.note)
 
-    def sensor(self, name: str) -> VirtualCamera:
-        """A sensor: a camera tool by its name, or "camera" for the cell's only camera.
+    def touch(self, trajectory: JointTrajectory, tool: str) -> TouchResult:
+        """A guarded move: run `trajectory` until the TRUE point of `tool` (a vacuum or probe
+        tool) meets a TRUE surface (`robline.sim.touch`), stop there; `stop()` ends it early."""
+        q, t = self._checked(trajectory)
+        spec = self.spec.tools.get(tool)
+        if spec is None or spec.kind not in ("vacuum", "probe"):
+            ok = [n for n, s in self.spec.tools.items() if s.kind in ("vacuum", "probe")]
+            raise ControllerError(f"{tool!r} is not a vacuum or probe tool of the cell: it cannot "
+                                  f"touch off; tools that can: {', '.join(ok) or 'none'}")
+        holders = {tool, spec.params.get("mounted_on", tool)}
+        held = next((p.name for p in self._parts.values() if p.held_by in holders), None)
+        if held is not None:
+            raise ControllerError(f"cannot touch off with {tool!r} while it holds {held!r} (the "
+                                  "virtual cell models the contact of the tool point only)")
+        noise = self._draw_noise()
+        T_w_m, T_e_tcf, fk = self._truth.T_w_m, self._truth.T_e_tcf(tool), self._truth.robot.fk
+        trip = float(self._touch_rng.standard_normal()) * self._truth.config.touch.trip_noise
+        clock, callback = self.clock, self.on_sample
+        on_sample = None if callback is None else (lambda dt, qk: callback(clock + dt, qk))
+        w = walk(q, t, lambda qk: (T_w_m @ self._perturb(fk(qk), noise) @ T_e_tcf)[:3, 3],
+                 contact_surfaces(self._supports, list(self._parts.values())), trip,
+                 lambda: self._stop, on_sample)
+        duration = w.t - float(t[0])
+        ran = executed_part(trajectory, w)
+        self.log.append(ExecutedMotion(self.clock, ran, len(ran), w.stopped))
+        self.clock += duration
+        if w.contact or np.any(ran.q != q[0]):
+            self._q = w.q.copy()
+            self._T_m_e = self._perturb(fk(self._q), noise)
+        if w.contact:
+            events = [f"contact with {w.what!r} at t = {duration:.3f} s of "
+                      f"{trajectory.duration:.3f} s"]
+        elif w.stopped:
+            events = [f"stopped at t = {duration:.3f} s of {trajectory.duration:.3f} s"]
+        else:
+            events = ["no contact along the trajectory"]
+        return TouchResult(self._q.copy(), w.contact, duration, w.what, events)
+
+    def sensor(self, name: str) -> VirtualCamera | VirtualTablet:
+        """A sensor: a camera tool by its name, or "camera" for the cell's only camera;
+        "tablet" (or the name of the frame with `device: tablet`) for the tablet.
 
         Returns the same `VirtualCamera` for the same tool (its `capture()` images the truth,
-        its `model` is the nominal `CameraModel`); each camera has its own pixel-noise stream.
+        its `model` is the nominal `CameraModel`), each camera with its own pixel-noise stream;
+        the same `VirtualTablet` (`robline.sensors.tablet.Tablet`; its stylus the cell's
+        first probe tool) with its own reading-noise stream.
         """
         cams = [n for n, t in self.spec.tools.items() if t.kind == "camera"]
+        frame = next((n for n, f in self.spec.frames.items()
+                      if f.attrs.get("device") == TABLET_DEVICE), None)
+        if frame is not None and name in ("tablet", frame):
+            return self._tablet_sensor(frame)
         tool = name if name in cams else (cams[0] if name == "camera" and len(cams) == 1 else None)
         if tool is None:
+            known = cams + ([f"tablet (frame {frame!r})"] if frame is not None else [])
             raise ControllerError(f"the virtual cell has no sensor {name!r}; sensors: "
-                                  f"{', '.join(cams) or 'none'}")
+                                  f"{', '.join(known) or 'none'}")
         if tool not in self._cameras:
             ss = self._camera_seed  # child k of it, by key (spawn() would count calls)
             child = np.random.SeedSequence(ss.entropy, spawn_key=(*ss.spawn_key, cams.index(tool)))
@@ -216,12 +267,44 @@ class VirtualCell(Controller):
     def _T_w_tcf(self, tool: str) -> np.ndarray:
         return self._truth.T_w_m @ self._T_m_e @ self._truth.T_e_tcf(tool)
 
-    def _noisy(self, T_m_e: np.ndarray) -> np.ndarray:
+    def _checked(self, trajectory: JointTrajectory) -> tuple[np.ndarray, np.ndarray]:
+        """(q, t) of a trajectory that starts at the joints and keeps within the limits."""
+        q, t = np.asarray(trajectory.q, dtype=float), np.asarray(trajectory.t, dtype=float)
+        if q.ndim != 2 or q.shape[1] != len(self._q) or len(q) == 0 or len(t) != len(q):
+            raise ControllerError(f"a trajectory needs N >= 1 samples of {len(self._q)} joints and "
+                                  f"N times; found q {q.shape}, t {t.shape}")
+        gap = float(np.max(np.abs(q[0] - self._q)))
+        if gap > START_TOL:
+            raise ControllerError(f"the trajectory starts {gap:.3g} away from the robot's joints "
+                                  f"(tolerance {START_TOL:g}): plan it from controller.joints()")
+        self._check_limits(q, "the trajectory")
+        return q, t
+
+    def _tablet_sensor(self, frame: str) -> VirtualTablet:
+        if self._tablet is None:
+            probes = [n for n, t in self.spec.tools.items() if t.kind == "probe"]
+            if not probes:
+                raise ControllerError("the tablet needs a stylus: the cell has no probe tool "
+                                      "(kind: probe)")
+            self._tablet = VirtualTablet(self, frame, probes[0], self._tablet_rng)
+        return self._tablet
+
+    def _draw_noise(self) -> np.ndarray | None:
+        """One draw of the repeatability noise (6 standard normals), None when it is zero."""
         sigma_p, sigma_r = self._truth.noise
         if sigma_p == 0.0 and sigma_r == 0.0:
+            return None
+        return self._rng.standard_normal(6)
+
+    def _perturb(self, T_m_e: np.ndarray, d: np.ndarray | None) -> np.ndarray:
+        """`T_m_e` perturbed by the noise draw `d`: `[exp(σ_r d[3:]) R, p + σ_p d[:3]]`."""
+        if d is None:
             return T_m_e
-        d = self._rng.standard_normal(6)
+        sigma_p, sigma_r = self._truth.noise
         return pose(pin.exp3(d[3:] * sigma_r) @ T_m_e[:3, :3], T_m_e[:3, 3] + d[:3] * sigma_p)
+
+    def _noisy(self, T_m_e: np.ndarray) -> np.ndarray:
+        return self._perturb(T_m_e, self._draw_noise())
 
     def _check_limits(self, q: np.ndarray, what: str) -> None:
         excess = np.maximum(self._lower - q, q - self._upper)

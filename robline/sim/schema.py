@@ -51,6 +51,20 @@ model and the noise, whatever is written; explicit per-item values still apply. 
         depth_of_field: 2.0           # [mm] a dot this near the object plane is in focus
         defocus_blur: 1.0             # [px per mm] extra blur sigma per mm beyond the depth of field
         view_depth: 10.0              # [mm] a dot farther off the object plane is not imaged
+      tablet:                   # the digitizing tablet and its stylus (robline.sim.tablet)
+        resolution: 0.001 in          # one count: readings are rounded to it (= 0.0254 mm)
+        accuracy: 0.01 in             # largest |smooth distortion| of the readings over the
+                                      #   active area (= 0.254 mm; zeroed by ideal: true)
+        noise_sigma: 0.0025           # [mm] reading jitter per axis (zeroed by ideal: true)
+        reading_height: 5.0           # [mm] the stylus centre is read up to this above the
+                                      #   face (and down to 1 mm below it)
+        edge_margin: 5.0              # [mm] active area = the D frame's parent fixture's
+                                      #   footprint shrunk by this on every side
+        probe_misalignment: 0.05      # [mm] stylus centre off its tool's axis, uniform within
+                                      #   +-this per axis, per probe (zeroed by ideal: true)
+      touch:                    # touch-off, the guarded move (robline.sim.touch)
+        trip_noise: 0.002             # [mm] sigma of where along the approach the contact
+                                      #   switch trips (zeroed by ideal: true)
 
 A deviation `{xyz, rpy}` is `Δ` in the frame's own nominal axes, about its own
 origin: `T_parent_frame_true = T_parent_frame_nominal @ Δ`. For a joint placement
@@ -60,6 +74,14 @@ SCARA cell's; the UR5 cell writes its own (0.14 deg, 0.35 mm, 0.055 deg), both
 measured to vary by 0.5 mm over 150 mm (`robline.sim.survey`). `ideal` zeroes the
 camera's pixel size error but not its optics (blur, noise, grey levels: image formation,
 not a deviation of the cell). Errors name the key path: `simulation.robot.link_length_sigma: ...`.
+
+The tablet's distortion is a smooth, deterministic vector field over the active area, drawn
+per seed (`robline.sim.truth`): each of its x, y components is a polynomial of total degree
+<= 2 in the area's normalised coordinates (u, v) in [-1, 1]^2 with standard normal
+coefficients, scaled so that the largest |field| over a 33 x 33 grid of the area equals a
+fraction drawn uniformly in [0.5, 1] of `accuracy`. It holds an offset, scale and shear
+errors and a gentle bow: what "accuracy 0.01 in" of a tablet hides. A probe's explicit entry
+under `tools` (`stylus: {xyz: [mx, my, 0]}`) is its interface misalignment: x and y only.
 """
 
 from __future__ import annotations
@@ -72,6 +94,8 @@ import numpy as np
 from robline.cell.fields import suggest
 from robline.errors import CellFileError, SourceMark
 from robline.geometry import DEG, MM, UnitError, from_xyz_rpy, to_si
+
+from robline.sim.schema_tablet import TabletModel, TouchModel, parse_tablet, parse_touch
 
 #: defaults of the error model [SI], measured to give ~0.5 mm over 150 mm (robline.sim.survey)
 ROBOT_DEFAULTS = {
@@ -190,6 +214,8 @@ class SimConfig:
     references: DeviationModel
     vacuum: VacuumRules
     camera: CameraOptics = field(default_factory=CameraOptics)
+    tablet: TabletModel = field(default_factory=TabletModel)
+    touch: TouchModel = field(default_factory=TouchModel)
 
 
 class _Section:
@@ -315,23 +341,37 @@ def _camera(s: _Section, ideal: bool) -> CameraOptics:
     )
 
 
+def _check_probes(s: _Section, probes: AbstractSet[str]) -> None:
+    """A probe's explicit deviation is its interface misalignment: x and y only."""
+    for name in probes:
+        if name in s.value:
+            d = s.deviation(name, planar=False)
+            if d[2, 3] != 0.0 or not np.array_equal(d[:3, :3], np.eye(3)):
+                raise s.fail(name, "a probe's deviation is the misalignment of its interface "
+                             "(the stylus centre off its tool's axis): only x and y may be "
+                             "given (z and rpy must be 0)")
+
+
 def parse_simulation(section: Mapping[str, Any] | None, *, joints: Mapping[str, str],
                      tools: set[str], parts: set[str], references: set[str],
-                     source: str = "<cell>") -> SimConfig:
+                     source: str = "<cell>", probes: AbstractSet[str] = frozenset()
+                     ) -> SimConfig:
     """Check a `simulation:` section (file units) into a `SimConfig` (SI).
 
     `joints` maps each actuated joint to its kind ("revolute" | "prismatic");
-    `tools`, `parts`, `references` are the names explicit deviations may use.
+    `tools`, `parts`, `references` are the names explicit deviations may use; `probes`
+    (a subset of `tools`) the probe tools, whose explicit entry is a misalignment (x, y).
     """
     top = _Section(section, "simulation", source)
     top.check_keys({"ideal", "seed", "robot", "tools", "parts", "references", "vacuum",
-                    "camera"})
+                    "camera", "tablet", "touch"})
     ideal = top.value.get("ideal", False)
     if not isinstance(ideal, bool):
         raise top.fail("ideal", f"must be true or false, found {ideal!r}")
     seed = top.value.get("seed")
     if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
         raise top.fail("seed", f"must be a whole number >= 0, found {seed!r}")
+    _check_probes(top.sub("tools"), probes)
     r = top.sub("robot")
     r.check_keys(set(ROBOT_DEFAULTS) | {"repeatability", "repeatability_angle", "joint_offsets",
                                         "joint_placements"})
@@ -360,6 +400,7 @@ def parse_simulation(section: Mapping[str, Any] | None, *, joints: Mapping[str, 
         references=_deviations(top.sub("references"), REFERENCE_DEFAULTS, references,
                                "reference", ideal, planar=True),
         vacuum=rules, camera=_camera(top.sub("camera"), ideal),
+        tablet=parse_tablet(top.sub("tablet"), ideal), touch=parse_touch(top.sub("touch"), ideal),
     )
 
 

@@ -11,14 +11,24 @@ Built from the NOMINAL `CellSpec` (the cell file, or `db.spec(1)`), its
   between two points 150 mm apart (the paper's Table III, compensation off);
   the figures measured over many seeds are in `robline.sim.survey`.
 - the true TCF of each tool: `T_parent_tcf @ Δ`, Δ = (dx, dy, dz, θ about Z),
-  uniform within +-max (a probe mounted on a tool moves with it).
+  uniform within +-max.
+- a probe (`kind: probe`, mounted on a tool) hangs from its tool's TRUE TCF and gets
+  none of that generic deviation: its one error is the misalignment of its interface,
+  (mx, my) in the tool's TCF axes, uniform within +-`tablet.probe_misalignment` (or
+  the explicit `tools.PROBE: {xyz: [mx, my, 0]}`). With the probe turned by a (0 or
+  pi) about the tool axis its true offset from the tool's TCF is `[Rz(a) R_nom, p_nom
+  + Rz(a) (mx, my, 0)]`: the nominal one plus the misalignment rotated by a (turning
+  it 180° negates (mx, my)). `turn_probe` sets a.
+- the digitizing tablet's distortion field, per frame with `device: tablet`
+  (`robline.sim.tablet_field`).
 - each part as delivered: `T_parent_part @ Δ`, Δ = (dx, dy, 0, θ about Z),
   uniform within +-max: parts stay on their board. Board reference frames
   (`references`) likewise, default 0.
 
 Draws are made per category and per name from streams derived from the
-Generator, so adding a part does not change the other parts' deviations, and
-explicit values replace drawn ones without shifting any other draw. Nothing
+Generator (a category added later takes a key drawn after the earlier ones'),
+so adding a part does not change the other parts' deviations, and explicit
+values replace drawn ones without shifting any other draw. Nothing
 outside `robline.sim` may read a `Truth` (DESIGN.md §2): the planner and the
 calibration stages see only the database and what the controller reports.
 """
@@ -26,7 +36,7 @@ calibration stages see only the database and what the controller reports.
 from __future__ import annotations
 
 import zlib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Mapping
 
 import numpy as np
@@ -34,10 +44,13 @@ import pinocchio as pin
 
 from robline.cell.spec import BASE, FLANGE, WORLD, CellSpec
 from robline.errors import FrameNotFoundError
-from robline.geometry import pose, rot_z
+from robline.geometry import inv, pose, rot_z
 from robline.robot.model import RobotModel, load_robot
 from robline.sim.schema import DeviationModel, SimConfig, noise_sigmas, parse_simulation
+from robline.sim.tablet_field import draw_distortion
 from robline.sim.world import root_of, tree_poses
+
+TABLET_DEVICE = "tablet"  #: the `device` attribute of the tablet frame D
 
 
 class TrueRobot:
@@ -103,6 +116,25 @@ def _draw_deviations(names: list[str], model: DeviationModel, key: int) -> dict[
     return out
 
 
+def _draw_misalignments(probes: list[str], config: SimConfig, key: int
+                        ) -> dict[str, np.ndarray]:
+    """(mx, my) [m] of each probe: uniform within +-max per axis, or the explicit x, y."""
+    out = {}
+    for name in probes:
+        drawn = _stream(key, name).uniform(-1.0, 1.0, size=2) * config.tablet.probe_misalignment
+        explicit = config.tools.explicit.get(name)
+        out[name] = drawn if explicit is None else np.array(explicit[:2, 3], dtype=float)
+    return out
+
+
+def probe_delta(T_tool_probe: np.ndarray, misalignment: np.ndarray, angle: float) -> np.ndarray:
+    """Δ of a probe turned by `angle` [rad] about its tool's axis (the tool TCF's Z), with
+    its interface misalignment (mx, my) [m]: `T_tool_probe_true = T_tool_probe @ Δ`."""
+    R = rot_z(angle)
+    p = T_tool_probe[:3, 3] + R @ np.array([misalignment[0], misalignment[1], 0.0])
+    return inv(T_tool_probe) @ pose(R @ T_tool_probe[:3, :3], p)
+
+
 def _draw_robot(nominal: RobotModel, config: SimConfig, key: int
                 ) -> tuple[np.ndarray, list[np.ndarray]]:
     m = config.robot
@@ -134,6 +166,12 @@ class Truth:
     poses: dict[str, np.ndarray]
     deviations: dict[str, np.ndarray]
     noise: tuple[float, float]
+    #: each probe's interface misalignment (mx, my) [m], in its tool's TCF axes
+    probe_misalignment: dict[str, np.ndarray] = field(default_factory=dict)
+    #: each probe's turn about its tool's axis now [rad] (0 or pi)
+    probe_angle: dict[str, float] = field(default_factory=dict)
+    #: the distortion field of each tablet frame D (`robline.sim.tablet_field`) [m]
+    distortion: dict[str, np.ndarray] = field(default_factory=dict)
 
     @classmethod
     def from_spec(cls, spec: CellSpec, rng: np.random.Generator,
@@ -142,26 +180,36 @@ class Truth:
         config = parse_config(spec, spec.simulation if section is None else section)
         nominal = load_robot(spec.robot, spec.base_dir)
         k_robot, k_tools, k_refs, k_parts = (int(k) for k in rng.integers(0, 2**63 - 1, size=4))
+        k_probes, k_tablet = (int(k) for k in rng.integers(0, 2**63 - 1, size=2))  # added later
         offsets, placements = _draw_robot(nominal, config, k_robot)
         by_kind = {kind: [n for n, f in spec.frames.items() if f.kind == kind]
                    for kind in ("reference", "part")}
+        probes = [n for n, t in spec.tools.items() if t.kind == "probe"]
+        misalignment = _draw_misalignments(probes, config, k_probes)
         deviations = {
-            **_draw_deviations(list(spec.tools), config.tools, k_tools),
+            **_draw_deviations([n for n in spec.tools if n not in probes], config.tools, k_tools),
+            **{n: probe_delta(spec.frames[n].T, m, 0.0) for n, m in misalignment.items()},
             **_draw_deviations(by_kind["reference"], config.references, k_refs),
             **_draw_deviations(by_kind["part"], config.parts, k_parts),
         }
+        distortion = {n: draw_distortion(_stream(k_tablet, n), config.tablet.accuracy)
+                      for n, f in spec.frames.items() if f.attrs.get("device") == TABLET_DEVICE}
         return cls(spec=spec, config=config, nominal=nominal,
                    robot=TrueRobot(nominal, offsets, placements),
                    poses=tree_poses(spec, deviations), deviations=deviations,
-                   noise=noise_sigmas(config.robot, spec.robot.repeatability))
+                   noise=noise_sigmas(config.robot, spec.robot.repeatability),
+                   probe_misalignment=misalignment, probe_angle={n: 0.0 for n in probes},
+                   distortion=distortion)
 
     @classmethod
     def ideal(cls, spec: CellSpec) -> Truth:
         """The truth equal to the nominal cell: zero errors, zero noise (the section's
-        `vacuum` rules are kept; nothing else of it is used)."""
+        `vacuum` rules and `tablet` device settings are kept, its errors zeroed; nothing
+        else of it is used)."""
         section = {"ideal": True}
-        if isinstance(spec.simulation, Mapping) and "vacuum" in spec.simulation:
-            section["vacuum"] = spec.simulation["vacuum"]
+        for key in ("vacuum", "tablet"):
+            if isinstance(spec.simulation, Mapping) and key in spec.simulation:
+                section[key] = spec.simulation[key]
         return cls.from_spec(spec, np.random.default_rng(0), section)
 
     def T_w(self, name: str) -> np.ndarray:
@@ -173,6 +221,15 @@ class Truth:
         """The true TCF of a tool in the flange frame e (a copy) [m]."""
         self._check(tool, FLANGE)
         return self.poses[tool].copy()
+
+    def turn_probe(self, probe: str, angle: float) -> None:
+        """Turn a probe on its interface to `angle` [rad] (0 or pi) about its tool's axis."""
+        if probe not in self.probe_misalignment:
+            raise FrameNotFoundError(probe, where="the probe tools of the virtual cell")
+        self.probe_angle[probe] = float(angle)
+        self.deviations[probe] = probe_delta(self.spec.frames[probe].T,
+                                             self.probe_misalignment[probe], angle)
+        self.poses = tree_poses(self.spec, self.deviations)
 
     @property
     def T_w_m(self) -> np.ndarray:
@@ -192,5 +249,5 @@ def parse_config(spec: CellSpec, section: Mapping[str, object] | None) -> SimCon
         tools=set(spec.tools),
         parts={n for n, f in spec.frames.items() if f.kind == "part"},
         references={n for n, f in spec.frames.items() if f.kind == "reference"},
-        source=spec.source,
+        source=spec.source, probes={n for n, t in spec.tools.items() if t.kind == "probe"},
     )

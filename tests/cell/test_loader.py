@@ -222,3 +222,38 @@ def test_a_mesh_in_metres_is_not_plausible(tmp_path: Path) -> None:
 
 def test_a_missing_mesh_is_located(tmp_path: Path) -> None:
     assert "mesh file not found: peg.stl" in mesh_error(tmp_path).message
+
+
+# ------------------------------------------------------------------ device frames
+DEVICE_REF = ("  ref: {kind: reference, parent: board, xyz: [\"1 in\", 0, 0]}",
+              "  ref: {kind: reference, parent: board, xyz: [\"1 in\", 0, 0], device: tablet}")
+
+
+def test_a_reference_frame_may_carry_the_tablet_device(tmp_path: Path) -> None:
+    spec = parse_cell_text(replaced(*DEVICE_REF), "cell.yaml", CELLS)
+    assert spec.frames["ref"].attrs == {"device": "tablet"}
+    assert "device" not in spec.frames["board"].attrs
+    again = parse_cell_text(export_cell(spec, CELLS), "exported.yaml", CELLS)
+    assert again.frames["ref"].attrs == {"device": "tablet"}
+    shipped = load_cell(CELLS / "scara_assembly.yaml")
+    assert [n for n, f in shipped.frames.items() if "device" in f.attrs] == ["tablet_ref"]
+
+
+@pytest.mark.parametrize("old, new, at, phrase", [
+    (*DEVICE_REF[:1], DEVICE_REF[1].replace("device: tablet", "device: tablte"), "tablte",
+     "device must be one of tablet, found 'tablte' (did you mean 'tablet'?)"),
+    (*DEVICE_REF[:1], DEVICE_REF[1].replace("device: tablet", "device: [tablet]"), "[tablet]",
+     "device must be a non-empty string"),
+    ("kind: target, parent: ref, xyz: [10, 0, 0],", "kind: target, parent: ref, xyz: [10, 0, 0], "
+     "device: tablet,", "device", "unknown key 'device' in frame 'hole' (kind target)"),
+    ("  board: {kind: region, xyz: [400, 0, 0], rpy: [0, 0, 30], size: [200, 150]}",
+     "  board: {kind: region, xyz: [400, 0, 0], rpy: [0, 0, 30], size: [200, 150]}\n"
+     "  d1: {kind: reference, parent: board, device: tablet}\n"
+     "  d2: {kind: reference, parent: board, device: tablet}", "tablet}\n  ref",
+     "frame 'd1' is already the tablet frame"),
+], ids=["misspelt", "not a string", "not a reference", "two tablets"])
+def test_a_bad_device_is_located(old: str, new: str, at: str, phrase: str) -> None:
+    text = replaced(old, new)
+    err = error_of(text)
+    assert (err.mark.line, err.mark.col) == position_of(text, at), str(err)
+    assert phrase in err.message, err.message

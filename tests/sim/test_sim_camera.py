@@ -123,8 +123,8 @@ def test_camera_away_from_the_dot_finds_nothing() -> None:
 
 def test_unknown_sensor_raises() -> None:
     cell = VirtualCell(spec_of("scara"))
-    with pytest.raises(ControllerError, match="tablet"):
-        cell.sensor("tablet")
+    with pytest.raises(ControllerError, match="sensors: camera, tablet"):
+        cell.sensor("tablett")
     with pytest.raises(ControllerError):
         cell.sensor("vacuum")
 

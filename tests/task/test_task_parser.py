@@ -8,6 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from robline.calibration.stage import get_stage
+
 from robline.cell.loader import load_cell
 from robline.errors import SourceMark, TaskFileError
 from robline.task import TaskScript, parse_task, parse_task_text
@@ -215,7 +217,10 @@ def test_shipped_tasks_parse_and_name_things_of_their_cell(path: Path) -> None:
         assert all(n.split("/")[-1] in spec.frames for n in names), (s, names)
         assert getattr(s, "tool", None) in (None, *spec.tools)
         assert set(getattr(s, "joints", {})) <= joints
-        assert not isinstance(s, Calibrate)
+        if isinstance(s, Calibrate):  # a stage this version has, its frame options in the cell
+            get_stage(s.stage)
+            assert all(s.options[k] in (*spec.frames, *spec.tools, "none")
+                       for k in ("tool", "camera", "at", "dot", "tablet") if k in s.options)
 
 
 @pytest.mark.parametrize("name", ["assembly.yaml", "ur5_assembly.yaml"])

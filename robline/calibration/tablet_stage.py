@@ -1,0 +1,291 @@
+"""`tablet_tcf`: calibrate an axisymmetric tool's TCF (x, y) with a digitizing tablet and a
+stylus probe on the tool (paper eqs. 12-23, DESIGN.md §4.2).
+
+The tool frame is taken parallel to the flange (the paper); only the origin's x, y are
+measured (z is the `tcf_z` stage's). The stylus is a probe tool mounted on the tool
+(`mounted_on`), its nominal offset from the tool's TCF in the database. The stage plans
+from the live database: configuration 1 with the stylus `hover` above the tablet frame
+D's origin, 2 = 1 moved by `move` along the flange X, 3 = turned by `angle` about the
+vertical through the stylus; `extra` further turns spread over `spread` with the stylus at
+varied points, for the fit only. Every configuration is reachable and keeps the stylus over
+the active area (the tablet fixture's footprint less `edge_margin`) before any motion.
+
+With `turn_probe` (default on) the whole set runs twice, the probe turned 180° on its
+interface in between (a real cell asks the operator): the two stylus TCFs straddle the
+tool axis by the interface misalignment, and their mean is the axis (the paper's advice).
+Each repeat is solved in closed form (`tcf_math.tool_tcf`; a row of the paper's Table II
+is the mean of the two probe turns), each half by least squares (`tcf_lsq.fit_tool_tcf`).
+The sign between D's normal and the flange Z comes from the database. Units [m], [rad].
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from robline.calibration.gates import check_gates
+from robline.calibration.moves import APPROACH, SPEED_SCALE, Mover, solve, turn_about
+from robline.calibration.options import Gates, StageOptions
+from robline.calibration.stage import CalibrationError, CalibrationStage, Correction, StageContext
+from robline.calibration.tcf_lsq import fit_tool_tcf
+from robline.calibration.tcf_math import (MAX_TILT, MIN_MOVE, MIN_ROTATION, check_triple,
+                                          population_stats, tool_tcf)
+from robline.errors import RoblineError
+from robline.geometry import se3
+from robline.plan.targets import lift, tcf_on_target
+from robline.sensors.tablet import TabletError
+
+OPTIONS = ("tool", "probe", "tablet", "repeats", "move", "angle", "extra", "spread",
+           "turn_probe", "hover", "edge_margin", "method", "speed", "max_std", "max_change",
+           "max_residual")
+#: Table II's scatter is 0.035 mm; the change and residual gates as for the camera
+DEFAULT_GATES = Gates(std_xy=0.05e-3, std_theta=math.pi, change_xy=2.0e-3,
+                      change_theta=math.pi, residual=1.0e-3)
+DEFAULT_MOVE = 20e-3
+DEFAULT_ANGLE = math.radians(90.0)
+DEFAULT_EXTRA = 5  #: per probe turn: 2 x (30 + 5) readings, under a minute of motion
+DEFAULT_HOVER = 2e-3  #: the stylus centre above the face (a tablet reads a few mm up) [m]
+DEFAULT_EDGE = 10e-3  #: the stylus kept this far inside the fixture's footprint [m]
+EXTRA_RADIUS = 10e-3  #: the extras' stylus points within this of D's origin [m]
+
+
+@dataclass(frozen=True)
+class TabletConfig:
+    """A planned configuration: role ('1', '2', '3', 'extra'), repeat (-1: extra), joints."""
+
+    role: str
+    repeat: int
+    q: np.ndarray
+
+
+@dataclass(frozen=True)
+class TabletSetup:
+    """Everything the run needs, planned before the first motion."""
+
+    tool: str
+    probe: str
+    tablet: str
+    T_e_tool: np.ndarray
+    T_tool_probe: np.ndarray
+    z_sign: int
+    method: str
+    gates: Gates
+    repeats: int
+    move: float
+    angle: float
+    extra: int
+    spread: float
+    turn: bool
+    hover: float
+    speed: float
+    q_approach: np.ndarray
+    q_retract: np.ndarray
+    configs: list[TabletConfig]
+
+
+def _names(opts: StageOptions, context: StageContext) -> tuple[str, str, str]:
+    tools = context.robot.tools
+    probes = {n: t.params.get("mounted_on") for n, t in tools.items() if t.kind == "probe"}
+    hosts = sorted({h for h in probes.values() if h})
+    tool = opts.name("tool", hosts[0] if len(hosts) == 1 else None)
+    if tool is None or tool not in tools:
+        raise CalibrationError(f"tablet_tcf: name the tool with `tool:` (tools carrying a probe: "
+                               f"{', '.join(hosts) or 'none'})")
+    mine = [n for n, h in probes.items() if h == tool]
+    probe = opts.name("probe", mine[0] if len(mine) == 1 else None)
+    if probe is None or probe not in mine:
+        raise CalibrationError(f"tablet_tcf: {tool!r} carries no stylus probe"
+                               + (f" {probe!r}" if probe else "") + " (probes mounted on it: "
+                               f"{', '.join(mine) or 'none'}; a probe tool has `mounted_on`)")
+    frames = context.db.frames()
+    devices = [n for n, f in frames.items() if f.attrs.get("device") == "tablet"]
+    tablet = opts.name("tablet", devices[0] if len(devices) == 1 else None)
+    if tablet is None or tablet not in devices:
+        raise CalibrationError(f"tablet_tcf: name the tablet frame with `tablet:` (frames with "
+                               f"`device: tablet`: {', '.join(devices) or 'none'})")
+    return tool, probe, tablet
+
+
+def _area(context: StageContext, tablet: str, edge: float) -> tuple[np.ndarray, float, float]:
+    """The active area: `T_D_fixture` and the half sizes (x, y) of the usable footprint [m]."""
+    db = context.db
+    fixture = db.frame(tablet).parent or ""
+    shape = db.frames()[fixture].attrs.get("shape") if fixture in db.frames() else None
+    if not isinstance(shape, dict) or "box" not in shape:
+        raise CalibrationError(f"tablet_tcf: the tablet frame {tablet!r} must hang on a fixture "
+                               f"with a box shape (its footprint is the active area)")
+    sx, sy = (float(v) / 2 - edge for v in shape["box"][:2])
+    if min(sx, sy) <= 0:
+        raise CalibrationError(f"tablet_tcf: an edge margin of {edge * 1e3:g} mm leaves no area")
+    return se3.inv(db.resolve(fixture, tablet)), sx, sy
+
+
+def plan_tablet(options: dict[str, Any], context: StageContext) -> TabletSetup:
+    """Check the options and plan every configuration (no motion)."""
+    opts = StageOptions("tablet_tcf", options, OPTIONS)
+    tool, probe, tablet = _names(opts, context)
+    robot = context.robot
+    T_e_tool = robot.T_e_tcf(tool)
+    if T_e_tool[2, 2] < math.cos(MAX_TILT) and -T_e_tool[2, 2] < math.cos(MAX_TILT):
+        raise CalibrationError(f"tablet_tcf: the TCF Z of {tool!r} must be parallel to the "
+                               f"flange Z (an axisymmetric tool, the paper's assumption)")
+    T_tool_probe = se3.inv(T_e_tool) @ robot.T_e_tcf(probe)
+    move = opts.quantity("move", DEFAULT_MOVE, "length", MIN_MOVE, 0.1)
+    angle = opts.quantity("angle", DEFAULT_ANGLE, "angle", -math.pi, math.pi)
+    if abs(angle) < MIN_ROTATION:
+        raise CalibrationError(f"tablet_tcf: a turn of {math.degrees(angle):.3f}° is too small "
+                               f"(at least {math.degrees(MIN_ROTATION):.1f}°, by "
+                               f"{math.degrees(MIN_ROTATION - abs(angle)):.3f}°): turn farther")
+    repeats = opts.integer("repeats", 10, 1, 1000)
+    extra = opts.integer("extra", DEFAULT_EXTRA, 0, 1000)
+    spread = opts.quantity("spread", abs(angle), "angle", 0.0, 2 * math.pi)
+    turn = opts.boolean("turn_probe", True)
+    hover = opts.quantity("hover", DEFAULT_HOVER, "length", 0.0, 0.02)
+    edge = opts.quantity("edge_margin", DEFAULT_EDGE, "length", 0.0, 0.1)
+    method = opts.choice("method", "lsq", ("lsq", "closed_form"))
+    speed = opts.percent("speed", SPEED_SCALE)
+    gates = opts.gates(DEFAULT_GATES)
+    T_D_fix, ax, ay = _area(context, tablet, edge)
+
+    T_m_D = robot.T_m_frame(tablet)
+    T_c = lift(tcf_on_target(T_m_D), hover)  # the stylus over D's origin, Z into the face
+    q_approach = solve(robot, lift(T_c, APPROACH), probe, context.q, "the approach above the tablet")
+    q1 = solve(robot, T_c, probe, q_approach, "configuration 1")
+    T_e_probe = robot.T_e_tcf(probe)
+    q2 = solve(robot, robot.robot.fk(q1) @ se3.trans(move, 0.0, 0.0) @ T_e_probe, probe, q1,
+               "configuration 2")
+    q3 = solve(robot, turn_about(T_c, angle) @ T_c, probe, q1, "configuration 3")
+    check_triple([robot.robot.fk(q) for q in (q1, q2, q3)], MIN_MOVE, MIN_ROTATION)
+    configs = []
+    for r in range(repeats):
+        configs += [TabletConfig("1", r, q1), TabletConfig("2", r, q2), TabletConfig("3", r, q3)]
+    q_prev = q3
+    for k in range(extra):
+        a = math.copysign(spread * (k + 0.5) / extra, angle)
+        phi = 2.399963 * k
+        r = EXTRA_RADIUS * math.sqrt((k + 0.5) / extra)
+        T = turn_about(T_c, a) @ T_c @ se3.trans(r * math.cos(phi), r * math.sin(phi), 0.0)
+        q_prev = solve(robot, T, probe, q_prev, f"extra configuration {k + 1}")
+        configs.append(TabletConfig("extra", -1, q_prev))
+    T_D_m = se3.inv(T_m_D)
+    for c in configs:
+        p = T_D_fix @ T_D_m @ (robot.robot.fk(c.q) @ T_e_probe)[:, 3]
+        over = max(abs(p[0]) - ax, abs(p[1]) - ay)
+        if over > 1e-9:
+            raise CalibrationError(f"tablet_tcf: at configuration {c.role} the stylus would be "
+                                   f"{over * 1e3:.3f} mm beyond the active area (edge margin "
+                                   f"{edge * 1e3:g} mm): shorten `move`")
+    z_sign = 1 if float(T_m_D[:3, 2] @ robot.robot.fk(q1)[:3, 2]) > 0 else -1
+    q_retract = solve(robot, lift(robot.fk_tcf(configs[-1].q, probe), APPROACH), probe,
+                      configs[-1].q, "the retract above the tablet")
+    return TabletSetup(tool, probe, tablet, T_e_tool, T_tool_probe, z_sign, method, gates,
+                       repeats, move, angle, extra, spread, turn, hover, speed, q_approach,
+                       q_retract, configs)
+
+
+class TabletTcfStage(CalibrationStage):
+    """The tablet TCF stage (module docstring)."""
+
+    name = "tablet_tcf"
+
+    def check(self, options: dict[str, Any], context: StageContext) -> np.ndarray:
+        return plan_tablet(options, context).q_retract
+
+    def run(self, options: dict[str, Any], context: StageContext) -> Correction:
+        if context.controller is None:
+            raise CalibrationError("tablet_tcf: running needs a controller")
+        t_start = time.perf_counter()
+        setup = plan_tablet(options, context)
+        robot, ctrl = context.robot, context.controller
+        try:
+            tablet = ctrl.sensor("tablet")
+        except RoblineError as exc:
+            raise CalibrationError(f"tablet_tcf: {exc}") from None
+        mover = Mover(robot, ctrl, setup.speed)
+        readings: list[dict[str, Any]] = []
+        halves = (0.0, math.pi) if setup.turn else (0.0,)
+        try:
+            for half, turn in enumerate(halves):
+                if abs(tablet.probe_angle - turn) > 1e-9:
+                    tablet.turn_probe(turn)
+                mover.go(setup.q_approach, "the approach above the tablet")
+                for c in setup.configs:
+                    mover.go(c.q, f"configuration {c.role}")
+                    r = tablet.read()
+                    q = ctrl.joints()
+                    readings.append(dict(role=c.role, repeat=c.repeat, half=half, q=q,
+                                         T_m_e=robot.robot.fk(q), reading=(r.x, r.y)))
+                mover.go(setup.q_retract, "the retract above the tablet")
+            if setup.turn:
+                tablet.turn_probe(0.0)
+        except TabletError as exc:
+            raise CalibrationError(f"tablet_tcf: {exc}; nothing was changed") from None
+        return tablet_correction(setup, readings, mover.motion_time,
+                                 time.perf_counter() - t_start)
+
+
+def tablet_correction(setup: TabletSetup, readings: list[dict[str, Any]], motion_time: float,
+                      compute_time: float) -> Correction:
+    """Solve the readings (closed form per repeat and probe turn, least squares per turn,
+    the mean over the turns), gate, and build the correction."""
+    z = float((setup.T_e_tool @ setup.T_tool_probe)[2, 3])
+    n_half = 2 if setup.turn else 1
+    rows = np.zeros((n_half, setup.repeats, 2))
+    fits = []
+    for h in range(n_half):
+        mine = [d for d in readings if d["half"] == h]
+        for r in range(setup.repeats):
+            trio = {d["role"]: d for d in mine if d["repeat"] == r}
+            t = tool_tcf([trio[k]["T_m_e"] for k in "123"], [trio[k]["reading"] for k in "123"],
+                         z, z_sign=setup.z_sign)
+            rows[h, r] = (t.x, t.y)
+        fits.append(fit_tool_tcf([d["T_m_e"] for d in mine], [d["reading"] for d in mine], z,
+                                 z_sign=setup.z_sign))
+    per_repeat = rows.mean(axis=0)  # a Table II row: the stylus axis of each repeat
+    stats = population_stats(per_repeat)
+    fit_xy = np.mean([(f.x, f.y) for f in fits], axis=0)
+    fit_std = np.sqrt(np.sum([(f.std_x ** 2, f.std_y ** 2) for f in fits], axis=0)) / n_half
+    residual = max(f.residual_rms for f in fits)
+    probe_xy = (setup.T_e_tool[:3, :3] @ setup.T_tool_probe[:3, 3])[:2]  # nominal stylus offset
+    stylus_xy = fit_xy if setup.method == "lsq" else np.asarray(stats.mean)
+    x, y = (float(v) for v in stylus_xy - probe_xy)
+    old = (float(setup.T_e_tool[0, 3]), float(setup.T_e_tool[1, 3]))
+    change = (math.hypot(x - old[0], y - old[1]), math.nan)
+    std = [float(s) for s in stats.std] if setup.repeats > 1 else None
+    passed = check_gates("tablet_tcf", setup.gates, std, change, residual)
+    T_new = setup.T_e_tool.copy()
+    T_new[:2, 3] = (x, y)
+    misalignment = ((fits[0].x - fits[1].x) / 2, (fits[0].y - fits[1].y) / 2) if setup.turn else None
+    reason = (f"TCF of {setup.tool!r} on the tablet ({setup.method}, {len(readings)} readings, "
+              f"{setup.repeats} repeats{', probe turned 180 deg' if setup.turn else ''}): x "
+              f"{x * 1e3:.4f} y {y * 1e3:.4f} mm; moved {change[0] * 1e3:.4f} mm")
+    data = {
+        "units": "m, rad", "tool": setup.tool, "frame": setup.tool, "probe": setup.probe,
+        "tablet": setup.tablet, "method": setup.method, "z": z, "z_sign": setup.z_sign,
+        "old": list(old), "new": [x, y], "change": [change[0]],
+        "closed_form": {"samples": (per_repeat - probe_xy).tolist(),
+                        "per_turn": (rows - probe_xy).tolist(),
+                        "mean": [float(v) for v in np.asarray(stats.mean) - probe_xy],
+                        "std": [float(v) for v in stats.std]},
+        "lsq": {"x": x if setup.method == "lsq" else float(fit_xy[0] - probe_xy[0]),
+                "y": y if setup.method == "lsq" else float(fit_xy[1] - probe_xy[1]),
+                "std": [float(v) for v in fit_std], "residual_rms": residual,
+                "n": len(readings), "per_turn": [[f.x, f.y, f.std_x, f.std_y, f.residual_rms]
+                                                 for f in fits],
+                "T_m_D": fits[0].T_m_D},
+        "misalignment": None if misalignment is None else list(misalignment),
+        "readings": [{"role": d["role"], "repeat": d["repeat"], "half": d["half"], "q": d["q"],
+                      "reading": list(d["reading"]), "T_m_e": d["T_m_e"]} for d in readings],
+        "settings": {"repeats": setup.repeats, "move": setup.move, "angle": setup.angle,
+                     "extra": setup.extra, "spread": setup.spread, "turn_probe": setup.turn,
+                     "hover": setup.hover, "speed": setup.speed},
+        "gates": passed, "motion_time": motion_time, "compute_time": compute_time,
+    }
+    return Correction("tablet_tcf", {setup.tool: T_new}, reason, data)
+
+
+__all__ = ["TabletSetup", "TabletTcfStage", "plan_tablet", "tablet_correction"]

@@ -1,0 +1,78 @@
+"""The tablet_tcf and tcf_z stages in the virtual cell, against the truth."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from robline.calibration.stage import CalibrationError, apply_correction, get_stage
+
+from stagesupport import Rig, scara_spec
+
+#: a short tablet run for CI: 3 repeats + 4 extras per probe turn
+QUICK = {"repeats": 3, "extra": 4}
+#: the vacuum TCF x, y from the tablet with the probe averaging, robot errors off [m]
+TABLET_XY_TOL = 0.02e-3
+#: z by touch-off (trip noise and repeatability) and by focus, robot errors off [m]
+Z_VAC_TOL = 0.02e-3
+Z_CAM_TOL = 0.06e-3
+
+
+def xy_error(rig: Rig, T_new: np.ndarray, tool: str) -> float:
+    return float(np.hypot(*(T_new[:2, 3] - rig.true_T_e_tcf(tool)[:2, 3])))
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_tablet_tcf_finds_the_tool_axis_through_the_probe_misalignment(tmp_path, seed) -> None:
+    rig = Rig(tmp_path, scara_spec(robot_errors=False), seed)
+    c = get_stage("tablet_tcf").run(QUICK, rig.context())
+    assert xy_error(rig, c.changes["vacuum"], "vacuum") < TABLET_XY_TOL
+    # one probe turn alone is off by the interface misalignment (uniform within +-0.05 mm)
+    single = get_stage("tablet_tcf").run({**QUICK, "turn_probe": False}, rig.context())
+    mis = np.hypot(*c.data["misalignment"])
+    assert xy_error(rig, single.changes["vacuum"], "vacuum") == pytest.approx(mis, abs=0.01e-3)
+    assert len(c.data["readings"]) == 2 * (3 * 3 + 4) and c.data["lsq"]["n"] == 26
+    rev = apply_correction(rig.db, c)
+    assert rig.db.history()[-1].data["stage"] == "tablet_tcf" and rev == 2
+    # the stylus rides on the vacuum TCF: it moved with it
+    assert np.allclose(rig.db.resolve("flange", "stylus")[:2, 3], c.changes["vacuum"][:2, 3])
+
+
+def test_tablet_refuses_a_move_off_the_active_area_before_motion(tmp_path) -> None:
+    rig = Rig(tmp_path, scara_spec(), 0)
+    with pytest.raises(CalibrationError, match="beyond the active area"):
+        get_stage("tablet_tcf").run({"move": 80}, rig.context())
+    with pytest.raises(CalibrationError, match="too small"):
+        get_stage("tablet_tcf").run({"angle": 1}, rig.context())
+    assert rig.cell.log == []
+
+
+def test_tcf_z_touches_off_and_focuses(tmp_path) -> None:
+    rig = Rig(tmp_path, scara_spec(robot_errors=False), 3)
+    c = get_stage("tcf_z").run({}, rig.context())
+    z_vac, z_cam = c.changes["vacuum"][2, 3], c.changes["camera"][2, 3]
+    assert abs(z_vac - rig.true_T_e_tcf("vacuum")[2, 3]) < Z_VAC_TOL
+    assert abs(z_cam - rig.true_T_e_tcf("camera")[2, 3]) < Z_CAM_TOL
+    assert len(c.data["touch_heights"]) == 5
+    # x, y and the rotation are kept
+    for tool in ("vacuum", "camera"):
+        old = rig.db.resolve("flange", tool)
+        assert np.allclose(c.changes[tool][:3, :3], old[:3, :3])
+        assert np.allclose(c.changes[tool][:2, 3], old[:2, 3])
+
+
+def test_tcf_z_with_a_given_z_vac_skips_the_touch(tmp_path) -> None:
+    rig = Rig(tmp_path, scara_spec(), 0)
+    c = get_stage("tcf_z").run({"z_vac": 130.1, "camera": "none"}, rig.context())
+    assert c.changes["vacuum"][2, 3] == pytest.approx(0.1301) and "camera" not in c.changes
+    assert rig.cell.log == []
+
+
+def test_tcf_z_without_a_surface_in_reach_changes_nothing(tmp_path) -> None:
+    rig = Rig(tmp_path, scara_spec(), 0)
+    with pytest.raises(CalibrationError, match="found no surface"):  # 30 mm off the plate:
+        get_stage("tcf_z").run({"offset": [60, 0], "overtravel": 1,  # the table is 4 mm lower
+                                "camera": "none"}, rig.context())
+    assert rig.db.head() == 1
