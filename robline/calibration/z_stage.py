@@ -68,6 +68,7 @@ class ZSetup:
     q_top: np.ndarray
     focus_q: list[np.ndarray]
     focus_dz: list[float]
+    q_retract: np.ndarray  # APPROACH above where the stage ends
 
 
 def _tools(opts: StageOptions, context: StageContext) -> tuple[str, str | None]:
@@ -138,8 +139,13 @@ def plan_z(options: dict[str, Any], context: StageContext) -> ZSetup:
             q = solve(robot, lift(T_c, dz), cam, q, f"the focus height {dz * 1e3:+.2f} mm")
             focus_q.append(q)
             dzs.append(dz)
+    q_end = focus_q[-1] if focus_q else q_top
+    end_tool = cam if focus_q else tool
+    q_retract = context.q if z_vac is not None and cam is None else solve(
+        robot, lift(robot.fk_tcf(q_end, end_tool), APPROACH), end_tool, q_end, "the retract")
     return ZSetup(tool, cam, at, T_m_touch[:3, 3].copy(), T_m_touch[:3, 2].copy(), repeats,
-                  z_vac, speed, touch_speed, gates, T_top, T_bottom, q_top, focus_q, dzs)
+                  z_vac, speed, touch_speed, gates, T_top, T_bottom, q_top, focus_q, dzs,
+                  q_retract)
 
 
 class TcfZStage(CalibrationStage):
@@ -148,8 +154,7 @@ class TcfZStage(CalibrationStage):
     name = "tcf_z"
 
     def check(self, options: dict[str, Any], context: StageContext) -> np.ndarray:
-        s = plan_z(options, context)
-        return s.focus_q[-1] if s.focus_q else s.q_top
+        return plan_z(options, context).q_retract
 
     def run(self, options: dict[str, Any], context: StageContext) -> Correction:
         if context.controller is None:
@@ -184,6 +189,8 @@ class TcfZStage(CalibrationStage):
             for q in s.focus_q:
                 mover.go(q, "a focus height")
                 curve.append(blur_measure(cam.capture()))
+        if s.z_vac is None or s.camera is not None:
+            mover.go(s.q_retract, "the retract")
         return z_correction(s, context, heights, curve, mover.motion_time,
                             time.perf_counter() - t_start)
 

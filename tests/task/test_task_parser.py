@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 
 from robline.calibration.stage import get_stage
-
 from robline.cell.loader import load_cell
 from robline.errors import SourceMark, TaskFileError
 from robline.task import TaskScript, parse_task, parse_task_text

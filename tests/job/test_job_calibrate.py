@@ -1,0 +1,70 @@
+"""Calibrate steps in a job: checked before motion, run on the virtual cell, applied to the
+database; later steps use the correction and start where the stage left the robot."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from robline.cli import main
+from robline.cli_run import start_joints
+from robline.job.runner import Job
+from robline.sim import VirtualCell
+
+from conftest import SCARA
+
+Z_STEPS = ("  - home\n"
+           "  - calibrate: {stage: tcf_z, camera: none, repeats: 2}\n"
+           "  - movej: {to: p1, offset: [0, 0, 20]}\n")
+
+
+def cell_at_start(db, job):
+    return VirtualCell(db.spec(revision=1), seed=0, q0=start_joints(job))
+
+
+def test_a_calibration_is_applied_and_the_next_step_uses_it(db, task) -> None:
+    job = Job(task(Z_STEPS), db)
+    result = job.run(cell_at_start(db, job))
+    assert result.ok, result.stopped
+    assert [r.revision for r in result.steps] == [1, 1, 2]
+    rev, stage, data = result.steps[1].calibrations[0]
+    assert (rev, stage) == (2, "tcf_z") and len(data["touch_heights"]) == 2
+    assert result.steps[1].executed_s > 0  # the stage's own motion time
+    z = db.resolve("flange", "vacuum")[2, 3]
+    goal = result.trajectories[-1][1].goal
+    T = job.robot.robot.fk(goal) @ db.resolve("flange", "vacuum")
+    assert np.allclose(T[:3, 3], (db.resolve("base", "p1") @ [0, 0, 0.02, 1])[:3], atol=1e-7)
+    assert db.history()[-1].data["z_vac"][1] == z
+
+
+def test_a_rejected_calibration_stops_the_job_and_changes_nothing(db, task) -> None:
+    steps = Z_STEPS.replace("repeats: 2}", "repeats: 3, max_std_z: 0.00001}")
+    job = Job(task(steps), db)
+    result = job.run(cell_at_start(db, job))
+    assert not result.ok and "step 2" in result.stopped and "max_std_z" in result.stopped
+    assert db.head() == 1 and len(result.steps) == 2  # the movej never ran
+
+
+def test_bad_stage_options_are_located_and_nothing_moves(db, task) -> None:
+    job = Job(task("  - home\n  - calibrate: {stage: camera_tcf, angle: 1}\n"), db)
+    cell = cell_at_start(db, job)
+    result = job.run(cell)
+    assert not result.ok and cell.log == []
+    (err,) = result.plan.errors
+    assert "too small" in err.message and err.mark.line == 7
+
+
+def test_robline_calibrate_prints_the_table_and_writes_the_database(tmp_path, capsys) -> None:
+    path = tmp_path / "cell.db"
+    assert main(["db", "init", str(SCARA), "--db", str(path)]) == 0
+    args = ["calibrate", "camera_tcf", "--db", str(path), "-o", "repeats=3", "-o", "extra=4"]
+    assert main([*args, "--dry-run"]) == 0
+    out = capsys.readouterr().out
+    assert "average" in out and "std (pop.)" in out and "database is unchanged" in out
+    assert main(args + ["--json", str(tmp_path / "c.json")]) == 0
+    assert "revision 2:" in capsys.readouterr().out
+    assert main(["db", "history", "--db", str(path)]) == 0
+    assert "rev 2: camera_tcf camera: 14 configurations, 3 repeats" in capsys.readouterr().out
+    assert main(["calibrate", "camera_tcf", "--db", str(path), "-o", "nope=1"]) == 2
+    assert "unknown option 'nope'" in capsys.readouterr().err
+    assert main(["calibrate", "rigid_body", "--db", str(path)]) == 2
+    assert "not available yet" in capsys.readouterr().err
