@@ -37,7 +37,8 @@ from typing import Any
 import numpy as np
 
 from robline.calibration.gates import check_gates
-from robline.calibration.moves import APPROACH, SPEED_SCALE, Mover, angle_of, solve, turn_about
+from robline.calibration.moves import (APPROACH, SPEED_SCALE, Mover, angle_of, check_chain,
+                                      solve, turn_about)
 from robline.calibration.options import Gates, StageOptions
 from robline.calibration.stage import CalibrationError, CalibrationStage, Correction, StageContext
 from robline.calibration.tcf_lsq import fit_camera_tcf
@@ -243,19 +244,22 @@ class CameraTcfStage(CalibrationStage):
     name = "camera_tcf"
 
     def check(self, options: dict[str, Any], context: StageContext) -> np.ndarray:
-        return plan_camera(options, context).q_retract
+        setup = plan_camera(options, context)
+        _check_moves(context, setup)
+        return setup.q_retract
 
     def run(self, options: dict[str, Any], context: StageContext) -> Correction:
         if context.controller is None:
             raise CalibrationError("camera_tcf: running needs a controller")
         t_start = time.perf_counter()
         setup = plan_camera(options, context)
+        _check_moves(context, setup)
         robot, ctrl = context.robot, context.controller
         try:
             camera = ctrl.sensor(setup.tool)
         except RoblineError as exc:
             raise CalibrationError(f"camera_tcf: {exc}") from None
-        mover = Mover(robot, ctrl, setup.speed)
+        mover = Mover(robot, ctrl, setup.speed, context.check_path)
         capture_time = [0.0]
 
         def look(role: str) -> tuple[np.ndarray, np.ndarray, tuple[float, float]]:
@@ -275,8 +279,9 @@ class CameraTcfStage(CalibrationStage):
         mover.go(setup.configs[0].q, "the camera over the dot")
         q0, T0, v0 = look("locate")
         p = T0 @ setup.T_e_v @ np.array([v0[0], v0[1], 0.0, 1.0])
-        setup = plan_camera(options, StageContext(context.db, robot, ctrl, q0),
-                            (float(p[0]), float(p[1])))
+        located = StageContext(context.db, robot, ctrl, q0, context.check_path)
+        setup = plan_camera(options, located, (float(p[0]), float(p[1])))
+        _check_moves(located, setup, skip=1)
         readings: list[dict[str, Any]] = [dict(role="locate", repeat=-1, q=q0, T_m_e=T0, v=v0)]
         for c in setup.configs[1:]:
             mover.go(c.q, f"configuration {c.role}")
@@ -285,6 +290,14 @@ class CameraTcfStage(CalibrationStage):
         mover.go(setup.q_retract, "the retract above the dot")
         return camera_correction(setup, readings, mover.motion_time,
                                  time.perf_counter() - t_start - capture_time[0])
+
+
+def _check_moves(context: StageContext, setup: CameraSetup, skip: int = 0) -> None:
+    """Collision-check the whole plan from `context.q` (without the approach and the
+    first `skip` configurations: where the robot already is)."""
+    chain = [] if skip else [(setup.q_approach, "the approach above the dot")]
+    chain += [(c.q, f"configuration {c.role}") for c in setup.configs[skip:]]
+    check_chain(context, chain + [(setup.q_retract, "the retract above the dot")], setup.speed)
 
 
 def camera_correction(setup: CameraSetup, readings: list[dict[str, Any]], motion_time: float,

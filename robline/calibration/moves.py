@@ -38,13 +38,31 @@ def turn_about(T_m_point: np.ndarray, angle: float) -> np.ndarray:
     return T_m_point @ se3.pose(se3.rot_z(angle), (0.0, 0.0, 0.0)) @ se3.inv(T_m_point)
 
 
-class Mover:
-    """Runs joint moves on a controller and adds up the motion and computing time [s]."""
+def check_chain(context: Any, chain: list[tuple[np.ndarray, str]], scale: float) -> None:
+    """Plan the joint moves from `context.q` through `chain` ((joints, what) in order) and
+    check each for collisions with `context.check_path`, before anything moves."""
+    if context.check_path is None:
+        return
+    q = np.asarray(context.q, dtype=float)
+    for goal, what in chain:
+        try:
+            traj = plan_joint_move(q, goal, context.robot.robot.limits, scale)
+        except RoblineError as exc:
+            raise CalibrationError(f"the move to {what} cannot be planned: {exc}") from None
+        context.check_path(traj.q, f"the move to {what}")
+        q = np.asarray(goal, dtype=float)
 
-    def __init__(self, robot: Any, controller: Any, scale: float = SPEED_SCALE) -> None:
+
+class Mover:
+    """Runs joint moves on a controller and adds up the motion and computing time [s];
+    each move is checked with `check_path` (if given) before it runs."""
+
+    def __init__(self, robot: Any, controller: Any, scale: float = SPEED_SCALE,
+                 check_path: Any = None) -> None:
         self.robot = robot
         self.controller = controller
         self.scale = scale
+        self.check_path = check_path
         self.motion_time = 0.0  #: [s] the controller's time for the moves
         self.moves = 0
         self._t0 = time.perf_counter()
@@ -56,6 +74,8 @@ class Mover:
             traj = plan_joint_move(q0, q_goal, self.robot.robot.limits, self.scale)
         except RoblineError as exc:
             raise CalibrationError(f"the move to {what} cannot be planned: {exc}") from None
+        if self.check_path is not None:
+            self.check_path(traj.q, f"the move to {what}")
         result = self.controller.execute(traj)
         self.motion_time += result.duration
         self.moves += 1
@@ -73,4 +93,4 @@ def angle_of(R: np.ndarray) -> float:
     return math.atan2(float(R[1, 0]), float(R[0, 0]))
 
 
-__all__ = ["APPROACH", "Mover", "SPEED_SCALE", "angle_of", "solve", "turn_about"]
+__all__ = ["APPROACH", "Mover", "check_chain", "SPEED_SCALE", "angle_of", "solve", "turn_about"]

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -37,12 +37,15 @@ class Correction:
 @dataclass
 class StageContext:
     """What a stage may use: the database, the cell's robot (models, IK), the controller to
-    measure with (None while only checking) and the joints the robot is at [rad|m]."""
+    measure with (None while only checking), the joints the robot is at [rad|m], and
+    `check_path(Q, label)`, which raises CalibrationError if the joint path Q (N, nq)
+    collides with the cell (None: the caller checks no collisions)."""
 
     db: CellDatabase
     robot: Any  # robline.robot.cell_robot.CellRobot
     controller: Any | None  # robline.control.controller.Controller
     q: np.ndarray
+    check_path: Callable[[np.ndarray, str], None] | None = None
 
 
 class CalibrationStage(ABC):

@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from robline.calibration.gates import check_gates
-from robline.calibration.moves import APPROACH, SPEED_SCALE, Mover, solve, turn_about
+from robline.calibration.moves import APPROACH, SPEED_SCALE, Mover, check_chain, solve, turn_about
 from robline.calibration.options import Gates, StageOptions
 from robline.calibration.stage import CalibrationError, CalibrationStage, Correction, StageContext
 from robline.calibration.tcf_lsq import fit_tool_tcf
@@ -193,19 +193,24 @@ class TabletTcfStage(CalibrationStage):
     name = "tablet_tcf"
 
     def check(self, options: dict[str, Any], context: StageContext) -> np.ndarray:
-        return plan_tablet(options, context).q_retract
+        setup = plan_tablet(options, context)
+        check_chain(context, [(setup.q_approach, "the approach above the tablet")]
+                    + [(c.q, f"configuration {c.role}") for c in setup.configs]
+                    + [(setup.q_retract, "the retract above the tablet")], setup.speed)
+        return setup.q_retract
 
     def run(self, options: dict[str, Any], context: StageContext) -> Correction:
         if context.controller is None:
             raise CalibrationError("tablet_tcf: running needs a controller")
         t_start = time.perf_counter()
         setup = plan_tablet(options, context)
+        self.check(options, context)
         robot, ctrl = context.robot, context.controller
         try:
             tablet = ctrl.sensor("tablet")
         except RoblineError as exc:
             raise CalibrationError(f"tablet_tcf: {exc}") from None
-        mover = Mover(robot, ctrl, setup.speed)
+        mover = Mover(robot, ctrl, setup.speed, context.check_path)
         readings: list[dict[str, Any]] = []
         halves = (0.0, math.pi) if setup.turn else (0.0,)
         try:

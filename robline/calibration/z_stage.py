@@ -28,7 +28,7 @@ import numpy as np
 
 from robline.calibration.camera_stage import previous_dot
 from robline.calibration.focus import blur_measure, symmetry_centre
-from robline.calibration.moves import APPROACH, SPEED_SCALE, Mover, solve
+from robline.calibration.moves import APPROACH, SPEED_SCALE, Mover, check_chain, solve
 from robline.calibration.options import StageOptions
 from robline.calibration.stage import CalibrationError, CalibrationStage, Correction, StageContext
 from robline.calibration.tcf_math import population_stats
@@ -154,15 +154,21 @@ class TcfZStage(CalibrationStage):
     name = "tcf_z"
 
     def check(self, options: dict[str, Any], context: StageContext) -> np.ndarray:
-        return plan_z(options, context).q_retract
+        s = plan_z(options, context)
+        # the guarded moves are meant to touch: only the moves between them are checked
+        chain = [(s.q_top, "the touch-off start")] if s.z_vac is None else []
+        chain += [(q, "a focus height") for q in s.focus_q]
+        check_chain(context, chain + [(s.q_retract, "the retract")], s.speed)
+        return s.q_retract
 
     def run(self, options: dict[str, Any], context: StageContext) -> Correction:
         if context.controller is None:
             raise CalibrationError("tcf_z: running needs a controller")
         t_start = time.perf_counter()
+        self.check(options, context)
         s = plan_z(options, context)
         robot, ctrl = context.robot, context.controller
-        mover = Mover(robot, ctrl, s.speed)
+        mover = Mover(robot, ctrl, s.speed, context.check_path)
         heights: list[float] = []
         if s.z_vac is None:
             T_e_tool = robot.T_e_tcf(s.tool)

@@ -178,6 +178,23 @@ class Job:
             pairs = ", ".join(f"{a} with {b}" for a, b in hit.report.pairs)
             raise PlanError(f"{m.label}: collision {where}: {pairs}")
 
+    def _path_checker(self, world: CollisionWorld | None
+                      ) -> Callable[[np.ndarray, str], None] | None:
+        """A calibration stage's collision check of its own joint paths: a move may leave
+        what it starts touching (after a touch-off), nothing else."""
+        if world is None:
+            return None
+
+        def check(Q: np.ndarray, label: str) -> None:
+            t0 = time.perf_counter()
+            hit = world.check_path(Q, ignore=list(world.check(Q[0]).pairs))
+            self.profile["collision"] += time.perf_counter() - t0
+            if hit is not None:
+                pairs = ", ".join(f"{a} with {b}" for a, b in hit.report.pairs)
+                raise CalibrationError(f"{label}: collision at sample {hit.index} of "
+                                       f"{len(Q)}: {pairs}")
+        return check
+
     def _check_contact_depth(self, world: CollisionWorld, m: Motion, traj: JointTrajectory) -> None:
         """An expected contact (the cup on a part, a part on its board) may touch, not press in.
         Along a straight line the depth into a convex body is largest at an end: check both."""
@@ -217,7 +234,8 @@ class Job:
                     timed.append(Timed(item, traj))
                 else:
                     if item.kind == "calibrate":
-                        context = StageContext(self.db, self.robot, None, q)
+                        context = StageContext(self.db, self.robot, None, q,
+                                               self._path_checker(world))
                         end = get_stage(item.stage or "").check(item.options, context)
                         q = q if end is None else np.asarray(end, dtype=float)
                     self._track(world, item, after)
@@ -279,7 +297,7 @@ class Job:
             run = StepRun(index, sp.planned.label, sp.planned.revision, sp.duration, 0.0)
             for t in sp.timed:
                 try:
-                    stopped = self._execute(controller, t, run, trajectories)
+                    stopped = self._execute(controller, t, run, trajectories, world)
                 except CalibrationError as exc:
                     runs.append(run)
                     return RunResult(plan, runs, trajectories,
@@ -304,7 +322,8 @@ class Job:
         return world
 
     def _execute(self, controller: Controller, t: Timed, run: StepRun,
-                 trajectories: list[tuple[str, JointTrajectory]]) -> bool:
+                 trajectories: list[tuple[str, JointTrajectory]],
+                 world: CollisionWorld | None = None) -> bool:
         """Run one item; True if the job was stopped during it."""
         item = t.item
         if t.trajectory is not None:
@@ -324,8 +343,8 @@ class Job:
         elif item.kind == "calibrate":
             stage = get_stage(item.stage or "")
             try:
-                correction = stage.run(item.options, StageContext(self.db, self.robot, controller,
-                                                                  controller.joints()))
+                correction = stage.run(item.options, StageContext(
+                    self.db, self.robot, controller, controller.joints(), self._path_checker(world)))
             except CalibrationError:
                 raise
             except RoblineError as exc:  # a controller fault during the stage's moves

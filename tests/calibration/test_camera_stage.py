@@ -103,3 +103,28 @@ def test_the_plan_keeps_the_dot_in_view_and_the_flange_turns_about_its_z(tmp_pat
     R1, R3 = (rig.robot.robot.fk(c.q)[:3, :3] for c in (c1, c3))
     assert np.allclose(R1[:, 2], R3[:, 2], atol=1e-9)
     assert math.degrees(math.acos(np.clip(R1[:, 0] @ R3[:, 0], -1, 1))) == pytest.approx(90.0)
+
+
+def test_every_move_is_collision_checked_before_the_first_motion(tmp_path) -> None:
+    rig = Rig(tmp_path, scara_spec(), 0)
+    seen: list[str] = []
+
+    def record(Q: np.ndarray, label: str) -> None:
+        assert Q.ndim == 2 and Q.shape[1] == 4
+        seen.append(label)
+
+    context = rig.context(controller=False)
+    context.check_path = record
+    get_stage("camera_tcf").check(QUICK, context)
+    assert seen[0] == "the move to the approach above the dot"
+    assert seen[-1] == "the move to the retract above the dot" and len(seen) == 1 + 18 + 1
+
+    def collide(Q: np.ndarray, label: str) -> None:
+        if "configuration 3" in label:
+            raise CalibrationError(f"{label}: collision at sample 5: camera with cal_plate")
+
+    context = rig.context()
+    context.check_path = collide
+    with pytest.raises(CalibrationError, match="configuration 3: collision"):
+        get_stage("camera_tcf").run(QUICK, context)
+    assert rig.db.head() == 1 and rig.cell.log == []  # refused before the first motion
