@@ -11,7 +11,7 @@ The stage plans from the live database (the camera's TCF as it has it, the dot's
   image), 3 = turned by `angle` about the vertical through the dot, the dot at the image
   centre (the flange turns about its own Z; the centre leaves the most room for the
   robot's error to change with the turn);
-- `extra` further configurations (default 30) turned about the dot by angles spread
+- `extra` further configurations (default 45) turned about the dot by angles spread
   from 0 to `spread` (default: `angle`, so between configurations 1 and 3), the dot at
   varied image positions, for the least-squares fit only. A wider spread conditions
   x, y better, but on an uncompensated robot the arm's error changes as it turns about
@@ -24,7 +24,11 @@ Before any motion: every configuration is reachable, the set-up is not degenerat
 all configurations of all repeats together by least squares (`tcf_lsq.fit_camera_tcf`,
 with uncertainties). `method` picks what is written (default `lsq`); the gates
 (`robline.calibration.gates`) accept or reject it. z is not measured here (the
-`tcf_z` stage's job): the database's z is kept. Units [m], [rad].
+`tcf_z` stage's job): the database's z is kept. The dot is located (`dot_m` in the
+correction's data) where the written TCF puts it at configuration 1's orientation; a later
+run starts there, and a task that wants the camera over the dot commands it there. On a
+robot with kinematic errors the fit's own dot is a compromise over every turn and no
+orientation sees it there. Units [m], [rad].
 """
 
 from __future__ import annotations
@@ -58,11 +62,13 @@ OPTIONS = ("tool", "dot", "repeats", "move", "angle", "extra", "spread", "method
 #: mm on the virtual SCARA (20 seeds), about 0.009 mm (the noise) on an accurate one
 DEFAULT_GATES = Gates(std_xy=0.02e-3, std_theta=math.radians(0.2), change_xy=2.0e-3,
                       change_theta=math.radians(2.0), residual=1.0e-3)
-DEFAULT_ANGLE = math.radians(90.0)
+DEFAULT_ANGLE = math.radians(120.0)
 DEFAULT_VIEW_MARGIN = 1.5e-3  #: clearance of the predicted dot centre from the border [m]
 MAX_MOVE = 20e-3
+#: the readings at configuration 1's orientation, where the dot is located for later use
+WORKING_ROLES = ("locate", "1", "2")
 DEFAULT_MOVE = 8e-3  #: the move 1 -> 2 when the view allows it [m]
-DEFAULT_EXTRA = 30  #: extra configurations for the fit: with 10 repeats, 61 in all
+DEFAULT_EXTRA = 45  #: extra configurations for the fit: with 10 repeats, 76 in all
 #: the extras put the dot within this fraction of the usable view (room for the robot's
 #: error to change as the arm turns about the dot)
 EXTRA_FILL = 0.6
@@ -144,7 +150,7 @@ def previous_dot(context: StageContext, tool: str, dot: str) -> tuple[float, flo
         data = rev.data or {}
         if data.get("stage") != "camera_tcf" or data.get("dot") != dot:
             return None  # a later manual or other change: start from the database's dot
-        dot_m = (data.get("lsq") or {}).get("dot_m")
+        dot_m = data.get("dot_m")
         return None if dot_m is None else (float(dot_m[0]), float(dot_m[1]))
     return None
 
@@ -327,6 +333,12 @@ def camera_correction(setup: CameraSetup, readings: list[dict[str, Any]], motion
     passed = check_gates("camera_tcf", setup.gates, std, change, fit.residual_rms)
     F = np.diag([1.0, float(setup.z_sign), float(setup.z_sign)])
     T_new = se3.pose(se3.rot_z(theta) @ F, (x, y, z))
+    # where the calibrated camera sees the dot at configuration 1's orientation (the
+    # working one: a robot's error changes as the arm turns, so the fit's own dot, a
+    # compromise over every turn, is not where the camera finds it there)
+    seen = [d["T_m_e"] @ T_new @ np.array([d["v"][0], d["v"][1], 0.0, 1.0])
+            for d in readings if d["role"] in WORKING_ROLES]
+    dot_m = np.mean(np.array(seen)[:, :3], axis=0)
     reason = (f"camera TCF of {setup.tool!r} ({setup.method}, {len(readings)} configurations, "
               f"{setup.repeats} repeats): x {x * 1e3:.4f} y {y * 1e3:.4f} mm theta "
               f"{math.degrees(theta):.4f} deg; moved {change[0] * 1e3:.4f} mm, "
@@ -335,6 +347,7 @@ def camera_correction(setup: CameraSetup, readings: list[dict[str, Any]], motion
         "units": "m, rad", "tool": setup.tool, "frame": setup.tool, "dot": setup.dot,
         "method": setup.method, "z": z, "z_sign": setup.z_sign,
         "old": list(old), "new": [x, y, theta], "change": list(change),
+        "dot_m": [float(v) for v in dot_m],
         "closed_form": {"samples": rows, "residuals": residuals,
                         "mean": [float(v) for v in stats.mean],
                         "std": [float(v) for v in stats.std]},

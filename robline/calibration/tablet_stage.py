@@ -14,8 +14,13 @@ With `turn_probe` (default on) the whole set runs twice, the probe turned 180° 
 interface in between (a real cell asks the operator): the two stylus TCFs straddle the
 tool axis by the interface misalignment, and their mean is the axis (the paper's advice).
 Each repeat is solved in closed form (`tcf_math.tool_tcf`; a row of the paper's Table II
-is the mean of the two probe turns), each half by least squares (`tcf_lsq.fit_tool_tcf`).
-The sign between D's normal and the flange Z comes from the database. Units [m], [rad].
+is the mean of the two probe turns), each half by least squares over the readings at the
+tablet point (configurations 1, 3 and the extras, which only turn about it), the tablet's
+direction from the moves 1 -> 2 (`robline.calibration.tablet_fit`: a tablet's distortion
+changes over a 20 mm move by more than the fit's noise).
+The sign between D's normal and the flange Z comes from the database. `T_m_D` in the
+correction's data is the tablet as the calibrated robot sees it (origin where the tablet
+reads 0, 0, located at configuration 1's orientation). Units [m], [rad].
 """
 
 from __future__ import annotations
@@ -31,7 +36,7 @@ from robline.calibration.gates import check_gates
 from robline.calibration.moves import APPROACH, SPEED_SCALE, Mover, check_chain, solve, turn_about
 from robline.calibration.options import Gates, StageOptions
 from robline.calibration.stage import CalibrationError, CalibrationStage, Correction, StageContext
-from robline.calibration.tcf_lsq import fit_tool_tcf
+from robline.calibration.tablet_fit import fit_tool_on_point
 from robline.calibration.tcf_math import (MAX_TILT, MIN_MOVE, MIN_ROTATION, check_triple,
                                           population_stats, tool_tcf)
 from robline.errors import RoblineError
@@ -50,7 +55,9 @@ DEFAULT_ANGLE = math.radians(90.0)
 DEFAULT_EXTRA = 5  #: per probe turn: 2 x (30 + 5) readings, under a minute of motion
 DEFAULT_HOVER = 2e-3  #: the stylus centre above the face (a tablet reads a few mm up) [m]
 DEFAULT_EDGE = 10e-3  #: the stylus kept this far inside the fixture's footprint [m]
-EXTRA_RADIUS = 10e-3  #: the extras' stylus points within this of D's origin [m]
+#: the extras turn about the stylus point without moving it on the tablet: the fit uses
+#: readings at one tablet point only (`robline.calibration.tablet_fit`)
+EXTRA_RADIUS = 0.0
 
 
 @dataclass(frozen=True)
@@ -248,8 +255,14 @@ def tablet_correction(setup: TabletSetup, readings: list[dict[str, Any]], motion
             t = tool_tcf([trio[k]["T_m_e"] for k in "123"], [trio[k]["reading"] for k in "123"],
                          z, z_sign=setup.z_sign)
             rows[h, r] = (t.x, t.y)
-        fits.append(fit_tool_tcf([d["T_m_e"] for d in mine], [d["reading"] for d in mine], z,
-                                 z_sign=setup.z_sign))
+        pairs = []
+        for r in range(setup.repeats):
+            a, b = (next(d for d in mine if d["repeat"] == r and d["role"] == k) for k in "12")
+            pairs.append((a["T_m_e"], b["T_m_e"], a["reading"], b["reading"]))
+        at_point = [d for d in mine if d["role"] != "2"]
+        fits.append(fit_tool_on_point([d["T_m_e"] for d in at_point],
+                                      [d["reading"] for d in at_point], z, None, pairs,
+                                      z_sign=setup.z_sign))
     per_repeat = rows.mean(axis=0)  # a Table II row: the stylus axis of each repeat
     stats = population_stats(per_repeat)
     fit_xy = np.mean([(f.x, f.y) for f in fits], axis=0)
@@ -264,6 +277,20 @@ def tablet_correction(setup: TabletSetup, readings: list[dict[str, Any]], motion
     passed = check_gates("tablet_tcf", setup.gates, std, change, residual)
     T_new = setup.T_e_tool.copy()
     T_new[:2, 3] = (x, y)
+    # the tablet as the robot sees it: the fits' mean axes; its origin (where the tablet
+    # reads 0, 0) where the calibrated tool puts it at configuration 1's orientation, both
+    # probe turns (the misalignment cancels); a task sends the tool there
+    T_m_D = fits[0].T_m_D.copy()
+    if n_half > 1:
+        a = T_m_D[:3, 0] + fits[1].T_m_D[:3, 0]
+        n = T_m_D[:3, 2]
+        a = a - (a @ n) * n
+        T_m_D[:3, 0] = a / np.linalg.norm(a)
+        T_m_D[:3, 1] = np.cross(n, T_m_D[:3, 0])
+    T_e_probe = T_new @ setup.T_tool_probe
+    seen = [(d["T_m_e"] @ T_e_probe)[:3, 3] - T_m_D[:3, :2] @ np.asarray(d["reading"])
+            for d in readings if d["role"] == "1"]
+    T_m_D[:3, 3] = np.mean(seen, axis=0)
     misalignment = ((fits[0].x - fits[1].x) / 2, (fits[0].y - fits[1].y) / 2) if setup.turn else None
     reason = (f"TCF of {setup.tool!r} on the tablet ({setup.method}, {len(readings)} readings, "
               f"{setup.repeats} repeats{', probe turned 180 deg' if setup.turn else ''}): x "
@@ -279,9 +306,10 @@ def tablet_correction(setup: TabletSetup, readings: list[dict[str, Any]], motion
         "lsq": {"x": x if setup.method == "lsq" else float(fit_xy[0] - probe_xy[0]),
                 "y": y if setup.method == "lsq" else float(fit_xy[1] - probe_xy[1]),
                 "std": [float(v) for v in fit_std], "residual_rms": residual,
-                "n": len(readings), "per_turn": [[f.x, f.y, f.std_x, f.std_y, f.residual_rms]
-                                                 for f in fits],
-                "T_m_D": fits[0].T_m_D},
+                "n": sum(f.n_configurations for f in fits),
+                "per_turn": [[f.x, f.y, f.std_x, f.std_y, f.residual_rms] for f in fits],
+                "psi": [f.psi for f in fits]},
+        "T_m_D": T_m_D,
         "misalignment": None if misalignment is None else list(misalignment),
         "readings": [{"role": d["role"], "repeat": d["repeat"], "half": d["half"], "q": d["q"],
                       "reading": list(d["reading"]), "T_m_e": d["T_m_e"]} for d in readings],

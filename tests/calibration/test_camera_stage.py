@@ -98,11 +98,11 @@ def test_the_plan_keeps_the_dot_in_view_and_the_flange_turns_about_its_z(tmp_pat
     hx = 149.5 * 0.05e-3 - setup.margin
     assert all(abs(c.predicted_v[0]) <= hx + 1e-9 for c in setup.configs)
     roles = [c.role for c in setup.configs]
-    assert roles.count("1") == roles.count("3") == 10 and roles.count("extra") == 30
+    assert roles.count("1") == roles.count("3") == 10 and roles.count("extra") == 45
     c1, c3 = (next(c for c in setup.configs if c.role == r) for r in "13")
     R1, R3 = (rig.robot.robot.fk(c.q)[:3, :3] for c in (c1, c3))
     assert np.allclose(R1[:, 2], R3[:, 2], atol=1e-9)
-    assert math.degrees(math.acos(np.clip(R1[:, 0] @ R3[:, 0], -1, 1))) == pytest.approx(90.0)
+    assert math.degrees(math.acos(np.clip(R1[:, 0] @ R3[:, 0], -1, 1))) == pytest.approx(120.0)
 
 
 def test_every_move_is_collision_checked_before_the_first_motion(tmp_path) -> None:

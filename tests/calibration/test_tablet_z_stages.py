@@ -15,6 +15,8 @@ from stagesupport import Rig, scara_spec
 QUICK = {"repeats": 3, "extra": 4}
 #: the vacuum TCF x, y from the tablet with the probe averaging, robot errors off [m]
 TABLET_XY_TOL = 0.02e-3
+#: a single probe turn's fit of 13 readings: about 0.006 mm per axis, 4 sigma [m]
+MISALIGNMENT_TOL = 0.025e-3
 #: z by touch-off (trip noise and repeatability) and by focus, robot errors off [m]
 Z_VAC_TOL = 0.02e-3
 Z_CAM_TOL = 0.06e-3
@@ -29,11 +31,15 @@ def test_tablet_tcf_finds_the_tool_axis_through_the_probe_misalignment(tmp_path,
     rig = Rig(tmp_path, scara_spec(robot_errors=False), seed)
     c = get_stage("tablet_tcf").run(QUICK, rig.context())
     assert xy_error(rig, c.changes["vacuum"], "vacuum") < TABLET_XY_TOL
-    # one probe turn alone is off by the interface misalignment (uniform within +-0.05 mm)
+    # one probe turn alone is off by the interface misalignment (uniform within +-0.05 mm),
+    # which the two turns measure
     single = get_stage("tablet_tcf").run({**QUICK, "turn_probe": False}, rig.context())
-    mis = np.hypot(*c.data["misalignment"])
-    assert xy_error(rig, single.changes["vacuum"], "vacuum") == pytest.approx(mis, abs=0.01e-3)
-    assert len(c.data["readings"]) == 2 * (3 * 3 + 4) and c.data["lsq"]["n"] == 26
+    true_mis = rig.cell._truth.probe_misalignment["stylus"][:2]
+    assert np.allclose(c.data["misalignment"], true_mis, atol=MISALIGNMENT_TOL)
+    assert xy_error(rig, single.changes["vacuum"], "vacuum") == pytest.approx(
+        np.hypot(*true_mis), abs=MISALIGNMENT_TOL)
+    # the fit uses the readings at the tablet point: configurations 1, 3 and the extras
+    assert len(c.data["readings"]) == 2 * (3 * 3 + 4) and c.data["lsq"]["n"] == 2 * (3 * 2 + 4)
     rev = apply_correction(rig.db, c)
     assert rig.db.history()[-1].data["stage"] == "tablet_tcf" and rev == 2
     # the stylus rides on the vacuum TCF: it moved with it
