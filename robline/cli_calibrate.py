@@ -29,7 +29,7 @@ examples:
   robline db history --db scara.db                           each run with its statistics
 
 Options (-o KEY=VALUE, the same as a task's calibrate step; lengths mm, angles deg):
-  camera_tcf: tool, dot, repeats (10), move (8 mm), angle (90), extra (30), spread,
+  camera_tcf: tool, dot, repeats (10), move (8 mm), angle (120), extra (45), spread,
               method (lsq | closed_form), speed (50%), view_margin (1.5 mm),
               max_std {xy, theta}, max_change {xy, theta}, max_residual
   tablet_tcf: tool, probe, tablet, repeats (10), move (20 mm), angle (90), extra (5),
@@ -39,6 +39,8 @@ Options (-o KEY=VALUE, the same as a task's calibrate step; lengths mm, angles d
               z_vac (skip the touch-off), clearance, overtravel, touch_speed (5 mm/s),
               focus_range (6 mm), focus_step (0.5 mm), speed, max_std_z, max_change_z,
               max_focus_mismatch
+  rigid_body: frame (required), features (those under it), camera, touch (vacuum, or none),
+              mode (3d | 2d), sigma (0.1 mm), k_sigma (5), max_rotation (15), max_shift (5 mm)
 """
 
 
@@ -47,7 +49,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("calibrate", help="run a calibration stage and update the database",
                        description=__doc__, epilog=EPILOG,
                        formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("stage", help="the stage: camera_tcf, tablet_tcf, tcf_z")
+    p.add_argument("stage", help="the stage: tcf_z, camera_tcf, tablet_tcf, rigid_body")
     p.add_argument("--db", required=True, help="the cell database to calibrate and update")
     p.add_argument("--tool", help="the tool to calibrate (default: the stage's own choice)")
     p.add_argument("-o", "--option", action="append", default=[], metavar="KEY=VALUE",
@@ -99,7 +101,8 @@ def _calibrate(args: argparse.Namespace) -> int:
             print(f"robline: {exc}")
             return 1
         print()
-        report = tcf_report if "closed_form" in correction.data else z_report
+        report = (tcf_report if "closed_form" in correction.data else
+                  rigid_report if "deviations" in correction.data else z_report)
         print("\n".join(report(correction.data)))
         if args.json:
             Path(args.json).write_text(json.dumps(plain_json(correction.data), indent=2),
@@ -185,6 +188,24 @@ def z_report(data: dict[str, Any]) -> list[str]:
     return lines
 
 
+def rigid_report(data: dict[str, Any]) -> list[str]:
+    """The rigid_body stage's result: each feature's deviation and residual, the motion."""
+    rows = []
+    for name, d in data["deviations"].items():
+        res = data["residuals"].get(name, [None, None, None])
+        rows.append([name] + [f"{d[k] * MM:+.4f}" if k in d else "-" for k in ("dx", "dy", "dz")]
+                    + [f"{r * MM:+.4f}" if r is not None else "-" for r in res])
+    T = np.asarray(data["T_F_Fp"])
+    return [f"rigid body of {data['frame']!r} ({data['mode']}): deviations measured in each "
+            "feature's axes, and what the rigid motion leaves of them",
+            table(["feature", "dx [mm]", "dy [mm]", "dz [mm]", "res x", "res y", "res z"],
+                  rows, right=list(range(1, 7))),
+            f"T_F_F': xyz {' '.join(f'{v * MM:+.4f}' for v in T[:3, 3])} mm, turn "
+            f"{data['angle'] * DEG:.4f} deg ({data['method']}, {data['iterations']} iterations); "
+            f"residual {data['residual_rms'] * MM:.4f} mm RMS",
+            f"robot motion {data['motion_time']:.1f} s, computing {data['compute_time']:.2f} s"]
+
+
 def calibration_summary(data: dict[str, Any]) -> str:
     """One line for `robline db history`: a TCF run's result and its statistics."""
     if isinstance(data, dict) and data.get("stage") == "tcf_z":
@@ -195,6 +216,10 @@ def calibration_summary(data: dict[str, Any]) -> str:
         if data.get("camera"):
             out += f"; {data['camera']} z {data['z_cam'][1] * MM:.4f} mm (focus)"
         return out
+    if isinstance(data, dict) and data.get("stage") == "rigid_body":
+        return (f"rigid_body {data['frame']} ({data['mode']}, {len(data['deviations'])} "
+                f"features): moved {data['shift'] * MM:.4f} mm, {data['angle'] * DEG:.4f} deg; "
+                f"residual {data['residual_rms'] * MM:.4f} mm")
     if not isinstance(data, dict) or "closed_form" not in data or "lsq" not in data:
         return ""
     std = data["closed_form"]["std"]
@@ -208,5 +233,5 @@ def calibration_summary(data: dict[str, Any]) -> str:
             + f"; residual {lsq['residual_rms'] * MM:.4f} mm")
 
 
-__all__ = ["add_commands", "calibration_summary", "parse_options", "plain_json", "tcf_report",
-           "z_report"]
+__all__ = ["add_commands", "calibration_summary", "parse_options", "plain_json", "rigid_report",
+           "tcf_report", "z_report"]

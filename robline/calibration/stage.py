@@ -87,9 +87,10 @@ def _register() -> None:
     """Fill `STAGES` with the stage modules (imported late: they import this module)."""
     from robline.calibration.camera_stage import CameraTcfStage
     from robline.calibration.tablet_stage import TabletTcfStage
+    from robline.calibration.rigid_stage import RigidBodyStage
     from robline.calibration.z_stage import TcfZStage
 
-    for cls in (TcfZStage, CameraTcfStage, TabletTcfStage):
+    for cls in (TcfZStage, CameraTcfStage, TabletTcfStage, RigidBodyStage):
         STAGES.setdefault(cls.name, cls)
 
 

@@ -66,5 +66,5 @@ def test_robline_calibrate_prints_the_table_and_writes_the_database(tmp_path, ca
     assert "rev 2: camera_tcf camera: 14 configurations, 3 repeats" in capsys.readouterr().out
     assert main(["calibrate", "camera_tcf", "--db", str(path), "-o", "nope=1"]) == 2
     assert "unknown option 'nope'" in capsys.readouterr().err
-    assert main(["calibrate", "rigid_body", "--db", str(path)]) == 2
+    assert main(["calibrate", "local_map", "--db", str(path)]) == 2
     assert "not available yet" in capsys.readouterr().err
