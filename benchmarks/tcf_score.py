@@ -209,7 +209,7 @@ def site(run: Run) -> tuple[np.ndarray, str]:
         T_dot = run.robot.T_m_frame(d["dot"]).copy()
         T_dot[:2, 3] = d["dot_m"][:2]
         return tcf_on_target(T_dot), CAMERA
-    return tcf_on_target(np.asarray(d["T_m_D"])), d["probe"]
+    return tcf_on_target(np.asarray(d["tablet_zero"])), d["probe"]
 
 
 def held_out_configs(run: Run) -> list[np.ndarray]:
@@ -313,7 +313,7 @@ def located_site(run: Run, T_e_tcf: np.ndarray) -> np.ndarray:
              for r in rows]
         T = run.robot.T_m_frame(d["dot"]).copy()
     else:
-        T = np.asarray(d["T_m_D"]).copy()
+        T = np.asarray(d["tablet_zero"]).copy()
         T_e_probe = T_e_tcf @ run.db.resolve(VACUUM, d["probe"])
         p = [(np.asarray(r["T_m_e"]) @ T_e_probe)[:3, 3] - T[:3, :2] @ np.asarray(r["reading"])
              for r in rows]

@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -19,7 +20,7 @@ import yaml
 from robline.cli_format import table
 from robline.errors import RoblineError
 
-MM, DEG = 1e3, 180.0 / math.pi
+TO_MM, TO_DEG = 1e3, 180.0 / math.pi  #: SI -> mm, rad -> deg (robline.geometry.MM is 1e-3)
 
 EPILOG = """\
 examples:
@@ -81,7 +82,9 @@ def _calibrate(args: argparse.Namespace) -> int:
     from robline.calibration.stage import (CalibrationError, StageContext, apply_correction,
                                            get_stage)
     from robline.cell.db import CellDatabase
+    from robline.job.runner import stage_path_checker
     from robline.robot.cell_robot import CellRobot
+    from robline.robot.collision import CollisionWorld
     from robline.sim import VirtualCell
 
     if not Path(args.db).exists():
@@ -92,18 +95,21 @@ def _calibrate(args: argparse.Namespace) -> int:
     with CellDatabase.open(args.db) as db:
         robot = CellRobot(db)
         cell = VirtualCell(db.spec(revision=1), seed=args.seed)
-        stage.check(options, StageContext(db, robot, None, cell.joints()))
+        tools = [n for n, t in robot.tools.items() if t.kind != "probe"]
+        check = stage_path_checker(CollisionWorld.from_cell(robot.robot, db, tools=tools))
+        stage.check(options, StageContext(db, robot, None, cell.joints(), check))
         print(f"robline calibrate {args.stage}: database {args.db} (revision {db.head()}); "
               f"virtual cell seed {cell.seed}", flush=True)
         try:
-            correction = stage.run(options, StageContext(db, robot, cell, cell.joints()))
+            correction = stage.run(options, StageContext(db, robot, cell, cell.joints(), check))
         except CalibrationError as exc:
-            print(f"robline: {exc}")
+            print(f"robline: {exc}", file=sys.stderr)
             return 1
         print()
-        report = (tcf_report if "closed_form" in correction.data else
-                  rigid_report if "deviations" in correction.data else z_report)
-        print("\n".join(report(correction.data)))
+        data = {**correction.data, "stage": correction.stage}
+        report = (tcf_report if "closed_form" in data else
+                  rigid_report if "deviations" in data else z_report)
+        print("\n".join(report(data)))
         if args.json:
             Path(args.json).write_text(json.dumps(plain_json(correction.data), indent=2),
                                        encoding="utf-8")
@@ -137,8 +143,8 @@ def tcf_report(data: dict[str, Any]) -> list[str]:
     heads = ["test", "X [mm]", "Y [mm]"] + (["theta [deg]"] if angle else [])
 
     def row(label: str, v: Any) -> list[str]:
-        out = [label, f"{v[0] * MM:.6f}", f"{v[1] * MM:.6f}"]
-        return out + ([f"{v[2] * DEG:.6f}"] if angle else [])
+        out = [label, f"{v[0] * TO_MM:.6f}", f"{v[1] * TO_MM:.6f}"]
+        return out + ([f"{v[2] * TO_DEG:.6f}"] if angle else [])
 
     rows = [row(str(i + 1), s) for i, s in enumerate(samples)]
     rows.append(row("average", cf["mean"]))
@@ -153,13 +159,13 @@ def tcf_report(data: dict[str, Any]) -> list[str]:
              "over every configuration".strip(),
              table(heads, rows, right=list(range(1, len(heads))))]
     old, new = data["old"], data["new"]
-    lines.append(f"written ({data['method']}): x {new[0] * MM:.4f} y {new[1] * MM:.4f} mm"
-                 + (f" theta {new[2] * DEG:.4f} deg" if angle else "")
-                 + f"   was x {old[0] * MM:.4f} y {old[1] * MM:.4f} mm"
-                 + (f" theta {old[2] * DEG:.4f} deg" if angle else "")
-                 + f"   (moved {data['change'][0] * MM:.4f} mm"
-                 + (f", {data['change'][1] * DEG:.4f} deg)" if angle else ")"))
-    lines.append(f"fit residual {lsq['residual_rms'] * MM:.4f} mm RMS; gates passed: "
+    lines.append(f"written ({data['method']}): x {new[0] * TO_MM:.4f} y {new[1] * TO_MM:.4f} mm"
+                 + (f" theta {new[2] * TO_DEG:.4f} deg" if angle else "")
+                 + f"   was x {old[0] * TO_MM:.4f} y {old[1] * TO_MM:.4f} mm"
+                 + (f" theta {old[2] * TO_DEG:.4f} deg" if angle else "")
+                 + f"   (moved {data['change'][0] * TO_MM:.4f} mm"
+                 + (f", {data['change'][1] * TO_DEG:.4f} deg)" if angle else ")"))
+    lines.append(f"fit residual {lsq['residual_rms'] * TO_MM:.4f} mm RMS; gates passed: "
                  + "; ".join(data.get("gates", [])))
     lines.append(f"robot motion {data['motion_time']:.1f} s, computing {data['compute_time']:.2f} s")
     return lines
@@ -171,19 +177,19 @@ def z_report(data: dict[str, Any]) -> list[str]:
     h = data.get("touch_heights") or []
     if h:
         lines.append(f"touch-offs of {data['tool']!r} on {data['at']!r}: flange height Z_LJF1 "
-                     f"{np.mean(h) * MM:.4f} mm, population std {np.std(h) * MM:.4f} mm over "
+                     f"{np.mean(h) * TO_MM:.4f} mm, population std {np.std(h) * TO_MM:.4f} mm over "
                      f"{len(h)} touches")
     old, new = data["z_vac"]
-    lines.append(f"Z of {data['tool']!r}: {old * MM:.4f} -> {new * MM:.4f} mm "
-                 f"({(new - old) * MM:+.4f} mm){'' if h else ' (given)'}")
+    lines.append(f"Z of {data['tool']!r}: {old * TO_MM:.4f} -> {new * TO_MM:.4f} mm "
+                 f"({(new - old) * TO_MM:+.4f} mm){'' if h else ' (given)'}")
     if data.get("camera"):
         lines.append(f"focus scan of {data['camera']!r}: {len(data['focus_curve_px2'])} heights, "
-                     f"best focus {data['focus_centre'] * MM:+.4f} mm from the database's object "
+                     f"best focus {data['focus_centre'] * TO_MM:+.4f} mm from the database's object "
                      f"plane (mirror mismatch {data['focus_mismatch']:.3f} px²); Z_LJF2 "
-                     f"{data['z_ljf2'] * MM:.4f} mm")
+                     f"{data['z_ljf2'] * TO_MM:.4f} mm")
         old, new = data["z_cam"]
-        lines.append(f"Z of {data['camera']!r} (Z_vac + Z_LJF2 - Z_LJF1): {old * MM:.4f} -> "
-                     f"{new * MM:.4f} mm ({(new - old) * MM:+.4f} mm)")
+        lines.append(f"Z of {data['camera']!r} (Z_vac + Z_LJF2 - Z_LJF1): {old * TO_MM:.4f} -> "
+                     f"{new * TO_MM:.4f} mm ({(new - old) * TO_MM:+.4f} mm)")
     lines.append(f"robot motion {data['motion_time']:.1f} s, computing {data['compute_time']:.2f} s")
     return lines
 
@@ -193,44 +199,44 @@ def rigid_report(data: dict[str, Any]) -> list[str]:
     rows = []
     for name, d in data["deviations"].items():
         res = data["residuals"].get(name, [None, None, None])
-        rows.append([name] + [f"{d[k] * MM:+.4f}" if k in d else "-" for k in ("dx", "dy", "dz")]
-                    + [f"{r * MM:+.4f}" if r is not None else "-" for r in res])
+        rows.append([name] + [f"{d[k] * TO_MM:+.4f}" if k in d else "-" for k in ("dx", "dy", "dz")]
+                    + [f"{r * TO_MM:+.4f}" if r is not None else "-" for r in res])
     T = np.asarray(data["T_F_Fp"])
     return [f"rigid body of {data['frame']!r} ({data['mode']}): deviations measured in each "
             "feature's axes, and what the rigid motion leaves of them",
             table(["feature", "dx [mm]", "dy [mm]", "dz [mm]", "res x", "res y", "res z"],
                   rows, right=list(range(1, 7))),
-            f"T_F_F': xyz {' '.join(f'{v * MM:+.4f}' for v in T[:3, 3])} mm, turn "
-            f"{data['angle'] * DEG:.4f} deg ({data['method']}, {data['iterations']} iterations); "
-            f"residual {data['residual_rms'] * MM:.4f} mm RMS",
+            f"T_F_F': xyz {' '.join(f'{v * TO_MM:+.4f}' for v in T[:3, 3])} mm, turn "
+            f"{data['angle'] * TO_DEG:.4f} deg ({data['method']}, {data['iterations']} iterations); "
+            f"residual {data['residual_rms'] * TO_MM:.4f} mm RMS",
             f"robot motion {data['motion_time']:.1f} s, computing {data['compute_time']:.2f} s"]
 
 
 def calibration_summary(data: dict[str, Any]) -> str:
     """One line for `robline db history`: a TCF run's result and its statistics."""
     if isinstance(data, dict) and data.get("stage") == "tcf_z":
-        out = f"tcf_z {data.get('tool', '')}: z {data['z_vac'][1] * MM:.4f} mm"
+        out = f"tcf_z {data.get('tool', '')}: z {data['z_vac'][1] * TO_MM:.4f} mm"
         if data.get("touch_heights"):
             out += (f" ({len(data['touch_heights'])} touches, std "
-                    f"{np.std(data['touch_heights']) * MM:.4f} mm)")
+                    f"{np.std(data['touch_heights']) * TO_MM:.4f} mm)")
         if data.get("camera"):
-            out += f"; {data['camera']} z {data['z_cam'][1] * MM:.4f} mm (focus)"
+            out += f"; {data['camera']} z {data['z_cam'][1] * TO_MM:.4f} mm (focus)"
         return out
     if isinstance(data, dict) and data.get("stage") == "rigid_body":
         return (f"rigid_body {data['frame']} ({data['mode']}, {len(data['deviations'])} "
-                f"features): moved {data['shift'] * MM:.4f} mm, {data['angle'] * DEG:.4f} deg; "
-                f"residual {data['residual_rms'] * MM:.4f} mm")
+                f"features): moved {data['shift'] * TO_MM:.4f} mm, {data['angle'] * TO_DEG:.4f} deg; "
+                f"residual {data['residual_rms'] * TO_MM:.4f} mm")
     if not isinstance(data, dict) or "closed_form" not in data or "lsq" not in data:
         return ""
     std = data["closed_form"]["std"]
     lsq = data["lsq"]
     angle = len(std) > 2
     return (f"{data.get('stage', '')} {data.get('tool', '')}: {lsq['n']} configurations, "
-            f"{len(data['closed_form']['samples'])} repeats; repeats std x {std[0] * MM:.4f} "
-            f"y {std[1] * MM:.4f} mm" + (f" theta {std[2] * DEG:.4f} deg" if angle else "")
-            + f"; fit std x {lsq['std'][0] * MM:.4f} y {lsq['std'][1] * MM:.4f} mm"
-            + (f" theta {lsq['std'][2] * DEG:.4f} deg" if angle else "")
-            + f"; residual {lsq['residual_rms'] * MM:.4f} mm")
+            f"{len(data['closed_form']['samples'])} repeats; repeats std x {std[0] * TO_MM:.4f} "
+            f"y {std[1] * TO_MM:.4f} mm" + (f" theta {std[2] * TO_DEG:.4f} deg" if angle else "")
+            + f"; fit std x {lsq['std'][0] * TO_MM:.4f} y {lsq['std'][1] * TO_MM:.4f} mm"
+            + (f" theta {lsq['std'][2] * TO_DEG:.4f} deg" if angle else "")
+            + f"; residual {lsq['residual_rms'] * TO_MM:.4f} mm")
 
 
 __all__ = ["add_commands", "calibration_summary", "parse_options", "plain_json", "rigid_report",

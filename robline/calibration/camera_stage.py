@@ -42,7 +42,7 @@ import numpy as np
 
 from robline.calibration.gates import check_gates
 from robline.calibration.moves import (APPROACH, SPEED_SCALE, Mover, angle_of, check_chain,
-                                      solve, turn_about)
+                                      check_turn, extra_turns, solve, turn_about)
 from robline.calibration.options import Gates, StageOptions
 from robline.calibration.stage import CalibrationError, CalibrationStage, Correction, StageContext
 from robline.calibration.tcf_lsq import fit_camera_tcf
@@ -64,6 +64,9 @@ DEFAULT_GATES = Gates(std_xy=0.02e-3, std_theta=math.radians(0.2), change_xy=2.0
                       change_theta=math.radians(2.0), residual=1.0e-3)
 DEFAULT_ANGLE = math.radians(120.0)
 DEFAULT_VIEW_MARGIN = 1.5e-3  #: clearance of the predicted dot centre from the border [m]
+VIEW_TOL = 1e-9  #: slack of the in-view checks [m]
+TINY = 1e-12  #: guards a division by a vanishing image direction component [-]
+DEFAULT_REPEATS = 10
 MAX_MOVE = 20e-3
 #: the readings at configuration 1's orientation, where the dot is located for later use
 WORKING_ROLES = ("locate", "1", "2")
@@ -145,9 +148,12 @@ def _halves(model: CameraModel, margin: float) -> tuple[float, float]:
 
 def previous_dot(context: StageContext, tool: str, dot: str) -> tuple[float, float] | None:
     """Where the last accepted camera_tcf run of `tool` on `dot` located the dot in m
-    (x, y) [m], if the camera's TCF is still the one it wrote; else None."""
+    (x, y) [m], if the camera's TCF x, y, theta are still the ones it wrote (a later
+    tcf_z run changes only z); else None."""
     for rev in reversed(context.db.history(tool)):
         data = rev.data or {}
+        if data.get("stage") == "tcf_z":
+            continue
         if data.get("stage") != "camera_tcf" or data.get("dot") != dot:
             return None  # a later manual or other change: start from the database's dot
         dot_m = data.get("dot_m")
@@ -178,19 +184,16 @@ def plan_camera(options: dict[str, Any], context: StageContext,
                                f"{model.field_of_view[1] * 1e3:.1f} mm view")
     R_e_v = T_e_v[:3, :3]
     w = -R_e_v[0, :2]  # the dot's image motion per unit flange move along X_e, in v
-    w = w / max(np.linalg.norm(w), 1e-12)
-    fit = 2.0 * min(hx / max(abs(w[0]), 1e-12), hy / max(abs(w[1]), 1e-12))
+    w = w / max(np.linalg.norm(w), TINY)
+    fit = 2.0 * min(hx / max(abs(w[0]), TINY), hy / max(abs(w[1]), TINY))
     move = opts.quantity("move", min(fit, DEFAULT_MOVE), "length", MIN_MOVE, MAX_MOVE)
-    if move > fit + 1e-12:
+    if move > fit + VIEW_TOL:
         raise CalibrationError(f"camera_tcf: a move of {move * 1e3:.3f} mm takes the dot out "
                                f"of the view (at most {fit * 1e3:.3f} mm with a view margin of "
                                f"{margin * 1e3:.2f} mm): shorten `move`")
     angle = opts.quantity("angle", DEFAULT_ANGLE, "angle", -math.pi, math.pi)
-    if abs(angle) < MIN_ROTATION:
-        raise CalibrationError(f"camera_tcf: a turn of {math.degrees(angle):.3f}° is too small "
-                               f"(at least {math.degrees(MIN_ROTATION):.1f}°, by "
-                               f"{math.degrees(MIN_ROTATION - abs(angle)):.3f}°): turn farther")
-    repeats = opts.integer("repeats", 10, 1, 1000)
+    check_turn("camera_tcf", angle, MIN_ROTATION)
+    repeats = opts.integer("repeats", DEFAULT_REPEATS, 1, 1000)
     extra = opts.integer("extra", DEFAULT_EXTRA, 0, 1000)
     spread = opts.quantity("spread", abs(angle), "angle", 0.0, 2 * math.pi)
     method = opts.choice("method", "lsq", ("lsq", "closed_form"))
@@ -219,11 +222,8 @@ def plan_camera(options: dict[str, Any], context: StageContext,
         configs += [Config("1", r, q1, (0.0, 0.0)), Config("2", r, q2, (0.0, 0.0)),
                     Config("3", r, q3, (0.0, 0.0))]
     q_prev = q3
-    for k in range(extra):
-        a = math.copysign(spread * (k + 0.5) / extra, angle)
-        phi = 2.399963 * k  # golden angle: image positions spread over an ellipse
-        r = EXTRA_FILL * math.sqrt((k + 0.5) / extra)
-        s = np.array([hx * r * math.cos(phi), hy * r * math.sin(phi), 0.0])
+    for k, (a, r, phi) in enumerate(extra_turns(extra, spread, angle)):
+        s = EXTRA_FILL * r * np.array([hx * math.cos(phi), hy * math.sin(phi), 0.0])
         q_prev = solve(robot, turn_about(T_c, a) @ T_c @ se3.trans(*s), tool, q_prev,
                        f"extra configuration {k + 1}")
         configs.append(Config("extra", -1, q_prev, (0.0, 0.0)))
@@ -231,7 +231,7 @@ def plan_camera(options: dict[str, Any], context: StageContext,
     out = []
     for i, c in enumerate(configs):
         v = se3.inv(robot.robot.fk(c.q) @ T_e_v) @ p_dot
-        if abs(v[0]) > hx + 1e-9 or abs(v[1]) > hy + 1e-9:
+        if abs(v[0]) > hx + VIEW_TOL or abs(v[1]) > hy + VIEW_TOL:
             over = max(abs(v[0]) - hx, abs(v[1]) - hy)
             raise CalibrationError(f"camera_tcf: at configuration {c.role} the dot would be "
                                    f"{over * 1e3:.3f} mm beyond the view (margin "
@@ -281,13 +281,19 @@ class CameraTcfStage(CalibrationStage):
             v = setup.model.pixel_to_vision(m.x_px, m.y_px)
             return q, robot.robot.fk(q), (float(v[0]), float(v[1]))
 
+        first = setup
         mover.go(setup.q_approach, "the approach above the dot")
         mover.go(setup.configs[0].q, "the camera over the dot")
         q0, T0, v0 = look("locate")
         p = T0 @ setup.T_e_v @ np.array([v0[0], v0[1], 0.0, 1.0])
         located = StageContext(context.db, robot, ctrl, q0, context.check_path)
-        setup = plan_camera(options, located, (float(p[0]), float(p[1])))
-        _check_moves(located, setup, skip=1)
+        try:
+            setup = plan_camera(options, located, (float(p[0]), float(p[1])))
+            _check_moves(located, setup, skip=1)
+        except CalibrationError as exc:
+            mover.go(first.q_approach, "the approach above the dot")  # back up, then refuse
+            raise CalibrationError(f"{exc} (after locating the dot {np.hypot(*v0) * 1e3:.3f} "
+                                   "mm off the image centre); nothing was changed") from None
         readings: list[dict[str, Any]] = [dict(role="locate", repeat=-1, q=q0, T_m_e=T0, v=v0)]
         for c in setup.configs[1:]:
             mover.go(c.q, f"configuration {c.role}")

@@ -10,7 +10,7 @@ from typing import Sequence
 from robline.calibration.options import Gates
 from robline.calibration.stage import CalibrationError
 
-MM, DEG = 1e3, 180.0 / math.pi
+TO_MM, TO_DEG = 1e3, 180.0 / math.pi  #: SI -> mm, rad -> deg (robline.geometry.MM is 1e-3)
 
 
 def check_gates(stage: str, gates: Gates, std: Sequence[float] | None,
@@ -23,14 +23,14 @@ def check_gates(stage: str, gates: Gates, std: Sequence[float] | None,
     """
     checks: list[tuple[str, float, float, float, str]] = []
     if std is not None:
-        checks += [("max_std.xy (x)", std[0], gates.std_xy, MM, "mm"),
-                   ("max_std.xy (y)", std[1], gates.std_xy, MM, "mm")]
+        checks += [("max_std.xy (x)", std[0], gates.std_xy, TO_MM, "mm"),
+                   ("max_std.xy (y)", std[1], gates.std_xy, TO_MM, "mm")]
         if len(std) > 2:
-            checks.append(("max_std.theta", std[2], gates.std_theta, DEG, "deg"))
-    checks.append(("max_change.xy", change[0], gates.change_xy, MM, "mm"))
+            checks.append(("max_std.theta", std[2], gates.std_theta, TO_DEG, "deg"))
+    checks.append(("max_change.xy", change[0], gates.change_xy, TO_MM, "mm"))
     if not math.isnan(change[1]):
-        checks.append(("max_change.theta", change[1], gates.change_theta, DEG, "deg"))
-    checks.append(("max_residual", residual, gates.residual, MM, "mm"))
+        checks.append(("max_change.theta", change[1], gates.change_theta, TO_DEG, "deg"))
+    checks.append(("max_residual", residual, gates.residual, TO_MM, "mm"))
     failed = [f"{name} {v * k:.4f} {u} > {lim * k:.4f} {u} (by {(v - lim) * k:.4f} {u})"
               for name, v, lim, k, u in checks if v > lim]
     if failed:

@@ -8,7 +8,6 @@ speed scale of the joint limits. A stop request ends the stage with an error.
 from __future__ import annotations
 
 import math
-import time
 from typing import Any
 
 import numpy as np
@@ -64,8 +63,6 @@ class Mover:
         self.scale = scale
         self.check_path = check_path
         self.motion_time = 0.0  #: [s] the controller's time for the moves
-        self.moves = 0
-        self._t0 = time.perf_counter()
 
     def go(self, q_goal: np.ndarray, what: str) -> np.ndarray:
         """Move to `q_goal`; the joints the controller then reports [rad | m]."""
@@ -78,14 +75,28 @@ class Mover:
             self.check_path(traj.q, f"the move to {what}")
         result = self.controller.execute(traj)
         self.motion_time += result.duration
-        self.moves += 1
         if result.stopped:
             raise CalibrationError(f"stopped during the move to {what}: nothing was changed")
         return self.controller.joints()
 
-    def elapsed(self) -> float:
-        """Wall-clock time since the mover was made [s]."""
-        return time.perf_counter() - self._t0
+
+#: the golden angle [rad]: successive extras' image positions spread evenly over a disc
+GOLDEN_ANGLE = math.pi * (3.0 - math.sqrt(5.0))
+
+
+def check_turn(stage: str, angle: float, min_rotation: float) -> None:
+    """Refuse a configuration 3 turned by less than `min_rotation` [rad] (degenerate)."""
+    if abs(angle) < min_rotation:
+        raise CalibrationError(f"{stage}: a turn of {math.degrees(angle):.3f}° is too small (at "
+                               f"least {math.degrees(min_rotation):.1f}°, by "
+                               f"{math.degrees(min_rotation - abs(angle)):.3f}°): turn farther")
+
+
+def extra_turns(extra: int, spread: float, angle: float) -> list[tuple[float, float, float]]:
+    """The extras' turns (0 to `spread` [rad], the sign of `angle`) with a position on the
+    unit disc for each: (turn [rad], r in [0, 1], direction phi [rad])."""
+    return [(math.copysign(spread * (k + 0.5) / extra, angle), math.sqrt((k + 0.5) / extra),
+             GOLDEN_ANGLE * k) for k in range(extra)]
 
 
 def angle_of(R: np.ndarray) -> float:
@@ -93,4 +104,4 @@ def angle_of(R: np.ndarray) -> float:
     return math.atan2(float(R[1, 0]), float(R[0, 0]))
 
 
-__all__ = ["APPROACH", "Mover", "check_chain", "SPEED_SCALE", "angle_of", "solve", "turn_about"]
+__all__ = ["APPROACH", "GOLDEN_ANGLE", "Mover", "check_chain", "check_turn", "extra_turns", "SPEED_SCALE", "angle_of", "solve", "turn_about"]

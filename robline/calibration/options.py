@@ -87,6 +87,13 @@ class StageOptions:
                                  f"'30%', found {v!r}")
         return x / 100.0
 
+    def number(self, key: str, default: float, lo: float, hi: float) -> float:
+        """A plain finite number in [lo, hi] (no unit)."""
+        v = self.raw.get(key, default)
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not lo <= v <= hi:
+            raise self._err(key, f"must be a number in [{lo:g}, {hi:g}], found {v!r}")
+        return float(v)
+
     def choice(self, key: str, default: str, choices: tuple[str, ...]) -> str:
         v = self.raw.get(key, default)
         if v not in choices:

@@ -116,7 +116,7 @@ def plan_rigid(options: dict[str, Any], context: StageContext) -> RigidSetup:
     if mode == "3d" and touch is None:
         raise CalibrationError("rigid_body: mode 3d needs a touch tool for Δz (`touch:`)")
     sigma = opts.quantity("sigma", SIGMA, "length", 1e-7, 1e-3)
-    k_sigma = float(opts.raw.get("k_sigma", K_SIGMA))
+    k_sigma = opts.number("k_sigma", K_SIGMA, 1.0, 100.0)
     max_rotation = opts.quantity("max_rotation", MAX_ROTATION, "angle", 0.0, math.radians(15))
     max_shift = opts.quantity("max_shift", MAX_SHIFT, "length", 0.0, 0.05)
     touch_speed = opts.quantity("touch_speed", TOUCH_SPEED, "length", 0.1e-3, 0.05)
@@ -209,6 +209,9 @@ class RigidBodyStage(CalibrationStage):
                     raise CalibrationError(f"rigid_body: touch-off on {f.name!r}: {exc}; "
                                            "nothing was changed") from None
                 mover.motion_time += hit.duration
+                if hit.stopped:
+                    raise CalibrationError(f"rigid_body: stopped during the touch-off on "
+                                           f"{f.name!r}; nothing was changed")
                 if not hit.contact:
                     raise CalibrationError(f"rigid_body: the touch-off on {f.name!r} found no "
                                            "surface: the board is lower than the database "

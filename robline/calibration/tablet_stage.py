@@ -18,9 +18,11 @@ is the mean of the two probe turns), each half by least squares over the reading
 tablet point (configurations 1, 3 and the extras, which only turn about it), the tablet's
 direction from the moves 1 -> 2 (`robline.calibration.tablet_fit`: a tablet's distortion
 changes over a 20 mm move by more than the fit's noise).
-The sign between D's normal and the flange Z comes from the database. `T_m_D` in the
-correction's data is the tablet as the calibrated robot sees it (origin where the tablet
-reads 0, 0, located at configuration 1's orientation). Units [m], [rad].
+The sign between D's normal and the flange Z comes from the database. `tablet_zero` in
+the correction's data is where the calibrated robot sees the point the tablet reads as
+(0, 0), at the stylus's plane (`hover` above the face), with D's axes as fitted: a pose to
+send the tool to, located at configuration 1's orientation. It is not the frame D itself
+(the tablet's own distortion shifts its zero). Units [m], [rad].
 """
 
 from __future__ import annotations
@@ -33,7 +35,8 @@ from typing import Any
 import numpy as np
 
 from robline.calibration.gates import check_gates
-from robline.calibration.moves import APPROACH, SPEED_SCALE, Mover, check_chain, solve, turn_about
+from robline.calibration.moves import (APPROACH, SPEED_SCALE, Mover, check_chain, check_turn,
+                                      extra_turns, solve, turn_about)
 from robline.calibration.options import Gates, StageOptions
 from robline.calibration.stage import CalibrationError, CalibrationStage, Correction, StageContext
 from robline.calibration.tablet_fit import fit_tool_on_point
@@ -55,9 +58,10 @@ DEFAULT_ANGLE = math.radians(90.0)
 DEFAULT_EXTRA = 5  #: per probe turn: 2 x (30 + 5) readings, under a minute of motion
 DEFAULT_HOVER = 2e-3  #: the stylus centre above the face (a tablet reads a few mm up) [m]
 DEFAULT_EDGE = 10e-3  #: the stylus kept this far inside the fixture's footprint [m]
-#: the extras turn about the stylus point without moving it on the tablet: the fit uses
-#: readings at one tablet point only (`robline.calibration.tablet_fit`)
-EXTRA_RADIUS = 0.0
+#: the fit needs this many readings at the tablet point per probe turn (x, y, t1, t2)
+MIN_POINT_READINGS = 3
+AREA_TOL = 1e-9  #: slack of the active-area check [m]
+PROBE_AXIS_TOL = 1e-6  #: a probe's nominal offset from its tool's axis taken as none [m]
 
 
 @dataclass(frozen=True)
@@ -99,9 +103,12 @@ def _names(opts: StageOptions, context: StageContext) -> tuple[str, str, str]:
     probes = {n: t.params.get("mounted_on") for n, t in tools.items() if t.kind == "probe"}
     hosts = sorted({h for h in probes.values() if h})
     tool = opts.name("tool", hosts[0] if len(hosts) == 1 else None)
-    if tool is None or tool not in tools:
+    if tool is None:
         raise CalibrationError(f"tablet_tcf: name the tool with `tool:` (tools carrying a probe: "
                                f"{', '.join(hosts) or 'none'})")
+    if tool not in tools:
+        raise CalibrationError(f"tablet_tcf: the cell has no tool {tool!r} (tools carrying a "
+                               f"probe: {', '.join(hosts) or 'none'})")
     mine = [n for n, h in probes.items() if h == tool]
     probe = opts.name("probe", mine[0] if len(mine) == 1 else None)
     if probe is None or probe not in mine:
@@ -141,14 +148,20 @@ def plan_tablet(options: dict[str, Any], context: StageContext) -> TabletSetup:
         raise CalibrationError(f"tablet_tcf: the TCF Z of {tool!r} must be parallel to the "
                                f"flange Z (an axisymmetric tool, the paper's assumption)")
     T_tool_probe = se3.inv(T_e_tool) @ robot.T_e_tcf(probe)
+    if np.hypot(*T_tool_probe[:2, 3]) > PROBE_AXIS_TOL:
+        raise CalibrationError(f"tablet_tcf: the probe {probe!r} is "
+                               f"{np.hypot(*T_tool_probe[:2, 3]) * 1e3:.3f} mm off the axis of "
+                               f"{tool!r} in the database; the 180° turn averages out only a "
+                               "probe on the tool's axis")
     move = opts.quantity("move", DEFAULT_MOVE, "length", MIN_MOVE, 0.1)
     angle = opts.quantity("angle", DEFAULT_ANGLE, "angle", -math.pi, math.pi)
-    if abs(angle) < MIN_ROTATION:
-        raise CalibrationError(f"tablet_tcf: a turn of {math.degrees(angle):.3f}° is too small "
-                               f"(at least {math.degrees(MIN_ROTATION):.1f}°, by "
-                               f"{math.degrees(MIN_ROTATION - abs(angle)):.3f}°): turn farther")
+    check_turn("tablet_tcf", angle, MIN_ROTATION)
     repeats = opts.integer("repeats", 10, 1, 1000)
     extra = opts.integer("extra", DEFAULT_EXTRA, 0, 1000)
+    if 2 * repeats + extra < MIN_POINT_READINGS:
+        raise CalibrationError(f"tablet_tcf: {repeats} repeat(s) and {extra} extra "
+                               f"configuration(s) give {2 * repeats + extra} readings at the "
+                               f"tablet point; the fit needs {MIN_POINT_READINGS}: raise `extra`")
     spread = opts.quantity("spread", abs(angle), "angle", 0.0, 2 * math.pi)
     turn = opts.boolean("turn_probe", True)
     hover = opts.quantity("hover", DEFAULT_HOVER, "length", 0.0, 0.02)
@@ -171,18 +184,15 @@ def plan_tablet(options: dict[str, Any], context: StageContext) -> TabletSetup:
     for r in range(repeats):
         configs += [TabletConfig("1", r, q1), TabletConfig("2", r, q2), TabletConfig("3", r, q3)]
     q_prev = q3
-    for k in range(extra):
-        a = math.copysign(spread * (k + 0.5) / extra, angle)
-        phi = 2.399963 * k
-        r = EXTRA_RADIUS * math.sqrt((k + 0.5) / extra)
-        T = turn_about(T_c, a) @ T_c @ se3.trans(r * math.cos(phi), r * math.sin(phi), 0.0)
-        q_prev = solve(robot, T, probe, q_prev, f"extra configuration {k + 1}")
+    for k, (a, _, _) in enumerate(extra_turns(extra, spread, angle)):
+        q_prev = solve(robot, turn_about(T_c, a) @ T_c, probe, q_prev,
+                       f"extra configuration {k + 1}")
         configs.append(TabletConfig("extra", -1, q_prev))
     T_D_m = se3.inv(T_m_D)
     for c in configs:
         p = T_D_fix @ T_D_m @ (robot.robot.fk(c.q) @ T_e_probe)[:, 3]
         over = max(abs(p[0]) - ax, abs(p[1]) - ay)
-        if over > 1e-9:
+        if over > AREA_TOL:
             raise CalibrationError(f"tablet_tcf: at configuration {c.role} the stylus would be "
                                    f"{over * 1e3:.3f} mm beyond the active area (edge margin "
                                    f"{edge * 1e3:g} mm): shorten `move`")
@@ -214,9 +224,17 @@ class TabletTcfStage(CalibrationStage):
         self.check(options, context)
         robot, ctrl = context.robot, context.controller
         try:
-            tablet = ctrl.sensor("tablet")
+            tablet = ctrl.sensor(setup.tablet)
         except RoblineError as exc:
             raise CalibrationError(f"tablet_tcf: {exc}") from None
+        if tablet.probe != setup.probe or tablet.frame != setup.tablet:
+            raise CalibrationError(f"tablet_tcf: the tablet reads the probe {tablet.probe!r} in "
+                                   f"{tablet.frame!r}, not {setup.probe!r} in {setup.tablet!r}")
+        if setup.hover > tablet.reading_height:
+            raise CalibrationError(f"tablet_tcf: a hover of {setup.hover * 1e3:g} mm is above the "
+                                   f"tablet's reading height {tablet.reading_height * 1e3:g} mm "
+                                   f"(by {(setup.hover - tablet.reading_height) * 1e3:g} mm): "
+                                   "lower `hover`; nothing moved")
         mover = Mover(robot, ctrl, setup.speed, context.check_path)
         readings: list[dict[str, Any]] = []
         halves = (0.0, math.pi) if setup.turn else (0.0,)
@@ -309,7 +327,7 @@ def tablet_correction(setup: TabletSetup, readings: list[dict[str, Any]], motion
                 "n": sum(f.n_configurations for f in fits),
                 "per_turn": [[f.x, f.y, f.std_x, f.std_y, f.residual_rms] for f in fits],
                 "psi": [f.psi for f in fits]},
-        "T_m_D": T_m_D,
+        "tablet_zero": T_m_D,
         "misalignment": None if misalignment is None else list(misalignment),
         "readings": [{"role": d["role"], "repeat": d["repeat"], "half": d["half"], "q": d["q"],
                       "reading": list(d["reading"]), "T_m_e": d["T_m_e"]} for d in readings],

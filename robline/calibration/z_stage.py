@@ -6,7 +6,8 @@
    FK, the surface from the database) along the surface normal is Z_LJF1, and the tool's
    TCF z is what puts the TCF on the surface there. It is relative to the robot as it
    stands at the site: a height error of the robot there is absorbed, as in the paper's
-   later board touch-offs. `z_vac` given (a caliper measurement, mm) skips the touch.
+   later board touch-offs. `z_vac` given (a caliper measurement, mm) is written as it is;
+   the touch-off then only gives Z_LJF1 for the camera (none at all with `camera: none`).
 2. Z_cam: the camera over the dot scans heights over `focus_range` by `focus_step`; the
    height of best focus (`robline.calibration.focus`: the symmetry centre of the blur
    curve) is Z_LJF2, and Z_cam = Z_vac + Z_LJF2 - Z_LJF1 (the paper's step 5).
@@ -47,6 +48,10 @@ TOUCH_SPEED = 5e-3  #: [m/s]
 FOCUS_RANGE = 6e-3  #: the focus scan covers +- this about the nominal object plane [m]
 FOCUS_STEP = 0.5e-3  #: [m]
 FOCUS_GRID = 0.02e-3  #: the symmetry search's grid [m]
+DEFAULT_REPEATS = 5  #: touch-offs
+MAX_STD_Z = 0.02e-3  #: gate: the touch-offs' population standard deviation [m]
+MAX_CHANGE_Z = 3e-3  #: gate: a TCF z's change (a robot's height error is absorbed) [m]
+MAX_FOCUS_MISMATCH = 5.0  #: gate: the focus curve against its mirror image, RMS [px²]
 
 
 @dataclass(frozen=True)
@@ -59,7 +64,8 @@ class ZSetup:
     p_surface: np.ndarray
     normal: np.ndarray
     repeats: int
-    z_vac: float | None
+    z_vac: float | None  # given (a caliper), else measured
+    touch: bool  # touch off: for Z_vac, or for the camera's Z_LJF1
     speed: float
     touch_speed: float
     gates: tuple[float, float, float]  # max std z, max change z [m], max focus mismatch [px²]
@@ -75,8 +81,12 @@ def _tools(opts: StageOptions, context: StageContext) -> tuple[str, str | None]:
     tools = context.robot.tools
     vac = [n for n, t in tools.items() if t.kind == "vacuum"]
     tool = opts.name("tool", vac[0] if len(vac) == 1 else None)
-    if tool is None or tool not in tools or tools[tool].kind not in ("vacuum", "probe"):
+    if tool is None:
         raise CalibrationError(f"tcf_z: name the touch tool with `tool:` (vacuum tools: "
+                               f"{', '.join(vac) or 'none'})")
+    if tool not in tools or tools[tool].kind not in ("vacuum", "probe"):
+        what = f"a {tools[tool].kind}" if tool in tools else "not a tool of the cell"
+        raise CalibrationError(f"tcf_z: {tool!r} is {what}: it cannot touch off (vacuum tools: "
                                f"{', '.join(vac) or 'none'})")
     cams = [n for n, t in tools.items() if t.kind == "camera"]
     cam = opts.raw.get("camera", cams[0] if len(cams) == 1 else None)
@@ -97,11 +107,12 @@ def plan_z(options: dict[str, Any], context: StageContext) -> ZSetup:
     if at is None or at not in frames:
         raise CalibrationError("tcf_z: name the frame on the surface to touch with `at:`")
     off = opts.raw.get("offset", [v * 1e3 for v in DEFAULT_OFFSET])
-    if (not isinstance(off, (list, tuple)) or len(off) != 2
-            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in off)):
+    if not isinstance(off, (list, tuple)) or len(off) != 2:
         raise CalibrationError(f"tcf_z: option 'offset' must be [x, y] in mm, found {off!r}")
-    repeats = opts.integer("repeats", 5, 1, 100)
-    z_vac = opts.quantity("z_vac", math.nan, "length", 0.0, 1.0) if "z_vac" in opts.raw else None
+    off = [StageOptions("tcf_z: offset", {"v": v}, ("v",)).quantity("v", 0.0, "length", -0.5, 0.5)
+           for v in off]
+    repeats = opts.integer("repeats", DEFAULT_REPEATS, 1, 100)
+    z_vac = opts.quantity("z_vac", math.nan, "length", 1e-3, 1.0) if "z_vac" in opts.raw else None
     clearance = opts.quantity("clearance", CLEARANCE, "length", 0.5e-3, 0.05)
     overtravel = opts.quantity("overtravel", OVERTRAVEL, "length", 0.1e-3, 0.02)
     touch_speed = opts.quantity("touch_speed", TOUCH_SPEED, "length", 0.1e-3, 0.05)
@@ -112,20 +123,25 @@ def plan_z(options: dict[str, Any], context: StageContext) -> ZSetup:
                                f"{focus_step * 1e3:g} mm gives too few heights (at least 4 "
                                "each side)")
     speed = opts.percent("speed", SPEED_SCALE)
-    gates = (opts.quantity("max_std_z", 0.02e-3, "length", 0.0, 0.01),
-             opts.quantity("max_change_z", 3e-3, "length", 0.0, 0.05),
-             float(opts.raw.get("max_focus_mismatch", 5.0)))
+    gates = (opts.quantity("max_std_z", MAX_STD_Z, "length", 0.0, 0.01),
+             opts.quantity("max_change_z", MAX_CHANGE_Z, "length", 0.0, 0.05),
+             opts.number("max_focus_mismatch", MAX_FOCUS_MISMATCH, 0.0, 1e3))
     robot = context.robot
     T_m_at = robot.T_m_frame(at)
-    T_m_touch = T_m_at @ se3.trans(float(off[0]) * 1e-3, float(off[1]) * 1e-3, 0.0)
+    T_m_touch = T_m_at @ se3.trans(off[0], off[1], 0.0)
     T_on = tcf_on_target(T_m_touch)
     T_top, T_bottom = lift(T_on, clearance), lift(T_on, -overtravel)
     focus_q: list[np.ndarray] = []
     dzs: list[float] = []
     q_top = context.q
-    if z_vac is None:
+    touch = z_vac is None or cam is not None  # Z_LJF1 is needed for Z_vac or for Z_cam
+    if touch:
         q_top = solve(robot, T_top, tool, context.q, "the touch-off start")
-        solve(robot, T_bottom, tool, q_top, "the touch-off end")
+        try:  # the guarded line itself, reachable and without a branch flip
+            plan_line_move(robot.solver, T_top, T_bottom, robot.T_e_tcf(tool), q_top,
+                           robot.robot.limits, touch_speed)
+        except RoblineError as exc:
+            raise CalibrationError(f"tcf_z: the touch-off line cannot be planned: {exc}") from None
     if cam is not None:
         T_dot = T_m_at.copy()
         dot = previous_dot(context, cam, at)
@@ -141,10 +157,10 @@ def plan_z(options: dict[str, Any], context: StageContext) -> ZSetup:
             dzs.append(dz)
     q_end = focus_q[-1] if focus_q else q_top
     end_tool = cam if focus_q else tool
-    q_retract = context.q if z_vac is not None and cam is None else solve(
+    q_retract = context.q if not touch else solve(
         robot, lift(robot.fk_tcf(q_end, end_tool), APPROACH), end_tool, q_end, "the retract")
     return ZSetup(tool, cam, at, T_m_touch[:3, 3].copy(), T_m_touch[:3, 2].copy(), repeats,
-                  z_vac, speed, touch_speed, gates, T_top, T_bottom, q_top, focus_q, dzs,
+                  z_vac, touch, speed, touch_speed, gates, T_top, T_bottom, q_top, focus_q, dzs,
                   q_retract)
 
 
@@ -155,55 +171,77 @@ class TcfZStage(CalibrationStage):
 
     def check(self, options: dict[str, Any], context: StageContext) -> np.ndarray:
         s = plan_z(options, context)
-        # the guarded moves are meant to touch: only the moves between them are checked
-        chain = [(s.q_top, "the touch-off start")] if s.z_vac is None else []
-        chain += [(q, "a focus height") for q in s.focus_q]
-        check_chain(context, chain + [(s.q_retract, "the retract")], s.speed)
+        _check_moves(context, s)
         return s.q_retract
 
     def run(self, options: dict[str, Any], context: StageContext) -> Correction:
         if context.controller is None:
             raise CalibrationError("tcf_z: running needs a controller")
         t_start = time.perf_counter()
-        self.check(options, context)
         s = plan_z(options, context)
+        _check_moves(context, s)
         robot, ctrl = context.robot, context.controller
-        mover = Mover(robot, ctrl, s.speed, context.check_path)
-        heights: list[float] = []
-        if s.z_vac is None:
-            T_e_tool = robot.T_e_tcf(s.tool)
-            mover.go(s.q_top, "the touch-off start")
-            for k in range(s.repeats):
-                try:
-                    line = plan_line_move(robot.solver, s.T_top, s.T_bottom, T_e_tool,
-                                          ctrl.joints(), robot.robot.limits, s.touch_speed)
-                    hit = ctrl.touch(line, s.tool)
-                except RoblineError as exc:
-                    raise CalibrationError(f"tcf_z: touch-off {k + 1}: {exc}; nothing was "
-                                           "changed") from None
-                mover.motion_time += hit.duration
-                if not hit.contact:
-                    raise CalibrationError(
-                        f"tcf_z: touch-off {k + 1} found no surface within the "
-                        f"{np.linalg.norm(s.T_top[:3, 3] - s.T_bottom[:3, 3]) * 1e3:.1f} mm "
-                        "searched: raise `overtravel`; nothing was changed")
-                heights.append(float(s.normal @ (robot.robot.fk(hit.q)[:3, 3] - s.p_surface)))
-                mover.go(s.q_top, "the touch-off start")
-        curve: list[float] = []
+        cam = None
         if s.camera is not None:
-            cam = ctrl.sensor(s.camera)
-            for q in s.focus_q:
-                mover.go(q, "a focus height")
-                curve.append(blur_measure(cam.capture()))
-        if s.z_vac is None or s.camera is not None:
+            try:
+                cam = ctrl.sensor(s.camera)
+            except RoblineError as exc:
+                raise CalibrationError(f"tcf_z: {exc}; nothing moved") from None
+        mover = Mover(robot, ctrl, s.speed, context.check_path)
+        heights = _touch_offs(s, robot, ctrl, mover) if s.touch else []
+        curve: list[float] = []
+        capture = 0.0
+        for q in s.focus_q:
+            mover.go(q, "a focus height")
+            t0 = time.perf_counter()
+            image = cam.capture()
+            capture += time.perf_counter() - t0
+            curve.append(blur_measure(image))
+        if s.touch:
             mover.go(s.q_retract, "the retract")
         return z_correction(s, context, heights, curve, mover.motion_time,
-                            time.perf_counter() - t_start)
+                            time.perf_counter() - t_start - capture)
+
+
+def _check_moves(context: StageContext, s: ZSetup) -> None:
+    """Collision-check the joint moves; the guarded lines are meant to touch and are not."""
+    chain = [(s.q_top, "the touch-off start")] if s.touch else []
+    chain += [(q, "a focus height") for q in s.focus_q]
+    if chain:
+        check_chain(context, chain + [(s.q_retract, "the retract")], s.speed)
+
+
+def _touch_offs(s: ZSetup, robot: Any, ctrl: Any, mover: Mover) -> list[float]:
+    """`repeats` guarded moves onto the surface: the flange height at each trip [m]."""
+    heights = []
+    T_e_tool = robot.T_e_tcf(s.tool)
+    mover.go(s.q_top, "the touch-off start")
+    for k in range(s.repeats):
+        try:
+            line = plan_line_move(robot.solver, s.T_top, s.T_bottom, T_e_tool, ctrl.joints(),
+                                  robot.robot.limits, s.touch_speed)
+            hit = ctrl.touch(line, s.tool)
+        except RoblineError as exc:
+            raise CalibrationError(f"tcf_z: touch-off {k + 1}: {exc}; nothing was "
+                                   "changed") from None
+        mover.motion_time += hit.duration
+        if hit.stopped:
+            raise CalibrationError(f"tcf_z: stopped during touch-off {k + 1}; nothing was "
+                                   "changed")
+        if not hit.contact:
+            raise CalibrationError(
+                f"tcf_z: touch-off {k + 1} found no surface within the "
+                f"{np.linalg.norm(s.T_top[:3, 3] - s.T_bottom[:3, 3]) * 1e3:.1f} mm "
+                "searched: raise `overtravel`; nothing was changed")
+        heights.append(float(s.normal @ (robot.robot.fk(hit.q)[:3, 3] - s.p_surface)))
+        mover.go(s.q_top, "the touch-off start")
+    return heights
 
 
 def z_correction(s: ZSetup, context: StageContext, heights: list[float], curve: list[float],
                  motion_time: float, compute_time: float) -> Correction:
-    """Z_vac from the touches, Z_cam from the focus curve; gates; the correction."""
+    """Z_vac from the touches (or as given), Z_cam = Z_vac + Z_LJF2 - Z_LJF1 from the focus
+    curve; gates; the correction."""
     robot = context.robot
     max_std, max_change, max_mismatch = s.gates
     T_e_tool = robot.T_e_tcf(s.tool)
@@ -211,21 +249,23 @@ def z_correction(s: ZSetup, context: StageContext, heights: list[float], curve: 
     data: dict[str, Any] = {"units": "m", "tool": s.tool, "camera": s.camera, "at": s.at,
                             "touch_heights": heights, "focus_dz": s.focus_dz,
                             "focus_curve_px2": curve, "motion_time": motion_time,
-                            "compute_time": compute_time}
+                            "compute_time": compute_time, "z_vac_given": s.z_vac is not None}
     failed: list[str] = []
-    if s.z_vac is None:
+    h1 = math.nan
+    z_vac = s.z_vac
+    if heights:
         stats = population_stats(heights)
         h1 = float(stats.mean)
-        # the TCF on the surface at the trip: n . (p_e + R_e p_tcf - p_s) = 0, solved for z
-        R = robot.robot.fk(s.q_top)[:3, :3]
-        nz = float(s.normal @ R[:, 2])
-        z_vac = -(h1 + float(s.normal @ (R[:, :2] @ T_e_tool[:2, 3]))) / nz
         data.update(z_ljf1=h1, touch_std=float(stats.std))
         if len(heights) > 1 and stats.std > max_std:
             failed.append(f"max_std_z {stats.std * 1e3:.4f} mm > {max_std * 1e3:.4f} mm (by "
                           f"{(stats.std - max_std) * 1e3:.4f} mm)")
-    else:
-        z_vac, h1 = s.z_vac, math.nan
+        if z_vac is None:
+            # the TCF on the surface at the trip: n . (p_e + R_e p_tcf - p_s) = 0, for z
+            R = robot.robot.fk(s.q_top)[:3, :3]
+            nz = float(s.normal @ R[:, 2])
+            z_vac = -(h1 + float(s.normal @ (R[:, :2] @ T_e_tool[:2, 3]))) / nz
+    assert z_vac is not None  # measured, or given
     new_tool = T_e_tool.copy()
     new_tool[2, 3] = z_vac
     changes[s.tool] = new_tool
@@ -233,10 +273,8 @@ def z_correction(s: ZSetup, context: StageContext, heights: list[float], curve: 
     if s.camera is not None:
         T_e_cam = robot.T_e_tcf(s.camera)
         centre, mismatch = symmetry_centre(s.focus_dz, curve, FOCUS_GRID)
-        # flange height above the dot's plane at best focus, as the database's TCF z had it
-        h2 = float(T_e_cam[2, 3]) + centre
-        # the paper's step 5; with z_vac given (no touch), the focus height alone
-        z_cam = z_vac + h2 - h1 if s.z_vac is None else h2
+        h2 = float(T_e_cam[2, 3]) + centre  # the flange's height over the plane at best focus
+        z_cam = z_vac + h2 - h1  # the paper's step 5
         data.update(z_ljf2=h2, focus_centre=centre, focus_mismatch=mismatch,
                     z_cam=[float(T_e_cam[2, 3]), z_cam])
         if mismatch > max_mismatch:
@@ -254,7 +292,7 @@ def z_correction(s: ZSetup, context: StageContext, heights: list[float], curve: 
         raise CalibrationError("tcf_z: correction rejected, the database is unchanged: gate "
                                + "; gate ".join(failed))
     reason = (f"TCF z of {s.tool!r} {z_vac * 1e3:.4f} mm"
-              + (f" ({len(heights)} touch-offs on {s.at!r})" if s.z_vac is None else " (given)")
+              + (" (given)" if s.z_vac is not None else f" ({len(heights)} touch-offs on {s.at!r})")
               + (f", of {s.camera!r} {changes[s.camera][2, 3] * 1e3:.4f} mm (focus)"
                  if s.camera is not None else ""))
     return Correction("tcf_z", changes, reason, data)

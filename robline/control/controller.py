@@ -54,6 +54,7 @@ class TouchResult:
     duration: float
     what: str = ""
     events: list[str] = field(default_factory=list)
+    stopped: bool = False  #: a stop request ended it before contact
 
 
 class Controller(ABC):

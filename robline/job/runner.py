@@ -180,20 +180,7 @@ class Job:
 
     def _path_checker(self, world: CollisionWorld | None
                       ) -> Callable[[np.ndarray, str], None] | None:
-        """A calibration stage's collision check of its own joint paths: a move may leave
-        what it starts touching (after a touch-off), nothing else."""
-        if world is None:
-            return None
-
-        def check(Q: np.ndarray, label: str) -> None:
-            t0 = time.perf_counter()
-            hit = world.check_path(Q, ignore=list(world.check(Q[0]).pairs))
-            self.profile["collision"] += time.perf_counter() - t0
-            if hit is not None:
-                pairs = ", ".join(f"{a} with {b}" for a, b in hit.report.pairs)
-                raise CalibrationError(f"{label}: collision at sample {hit.index} of "
-                                       f"{len(Q)}: {pairs}")
-        return check
+        return None if world is None else stage_path_checker(world, self.profile)
 
     def _check_contact_depth(self, world: CollisionWorld, m: Motion, traj: JointTrajectory) -> None:
         """An expected contact (the cup on a part, a part on its board) may touch, not press in.
@@ -300,6 +287,8 @@ class Job:
                     stopped = self._execute(controller, t, run, trajectories, world)
                 except CalibrationError as exc:
                     runs.append(run)
+                    if self._stop_reason:  # a stop request cut the stage's own moves short
+                        return RunResult(plan, runs, trajectories, self._where(index, runs, t))
                     return RunResult(plan, runs, trajectories,
                                      f"step {index + 1} ({sp.planned.label}) failed: {exc}")
                 if stopped:
@@ -363,4 +352,27 @@ class Job:
                 f"({label}){during}; {len(runs)} step(s) done")
 
 
-__all__ = ["Job", "Plan", "RunResult", "StepPlan", "StepRun", "Timed"]
+def stage_path_checker(world: CollisionWorld, profile: dict[str, float] | None = None
+                       ) -> Callable[[np.ndarray, str], None]:
+    """A calibration stage's collision check of its own joint paths (`StageContext.check_path`):
+    a move may leave what it starts touching (after a touch-off) and must end free of it;
+    nothing else may be touched. Time spent goes to `profile['collision']`."""
+
+    def check(Q: np.ndarray, label: str) -> None:
+        t0 = time.perf_counter()
+        start = list(world.check(Q[0]).pairs)
+        hit = world.check_path(Q, ignore=start)
+        end = world.check(Q[-1]) if start and hit is None else None
+        if profile is not None:
+            profile["collision"] += time.perf_counter() - t0
+        if hit is not None:
+            pairs = ", ".join(f"{a} with {b}" for a, b in hit.report.pairs)
+            raise CalibrationError(f"{label}: collision at sample {hit.index} of {len(Q)}: "
+                                   f"{pairs}")
+        if end is not None and end.pairs:
+            pairs = ", ".join(f"{a} with {b}" for a, b in end.pairs)
+            raise CalibrationError(f"{label}: starts in contact and does not leave it: {pairs}")
+    return check
+
+
+__all__ = ["Job", "Plan", "RunResult", "StepPlan", "StepRun", "Timed", "stage_path_checker"]

@@ -44,6 +44,7 @@ class Tablet(Protocol):
     frame: str  #: the cell frame the readings are in (the one with `device: tablet`)
     probe: str  #: the stylus probe tool
     resolution: float  #: [m] one count of the reading
+    reading_height: float  #: [m] the stylus is read up to this above the face (its spec)
     probe_angle: float  #: [rad] the turn of the probe on its interface now (0 or pi)
 
     def read(self) -> TabletReading:

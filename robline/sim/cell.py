@@ -216,7 +216,8 @@ class VirtualCell(Controller):
             events = [f"stopped at t = {duration:.3f} s of {trajectory.duration:.3f} s"]
         else:
             events = ["no contact along the trajectory"]
-        return TouchResult(self._q.copy(), w.contact, duration, w.what, events)
+        return TouchResult(self._q.copy(), w.contact, duration, w.what, events,
+                           stopped=w.stopped and not w.contact)
 
     def sensor(self, name: str) -> VirtualCamera | VirtualTablet:
         """A sensor: a camera tool by its name, or "camera" for the cell's only camera;

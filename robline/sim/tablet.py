@@ -51,6 +51,7 @@ class VirtualTablet:
         self._cell, self._rng = cell, rng
         self._model = cell._truth.config.tablet
         self.resolution: float = self._model.resolution  #: [m] one count
+        self.reading_height: float = self._model.reading_height  #: [m] the device's spec
         self._fixture = spec.frames[frame].parent
         fixture = spec.frames.get(self._fixture)
         if fixture is None or fixture.kind != "fixture" or "shape" not in fixture.attrs:

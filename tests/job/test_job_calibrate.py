@@ -68,3 +68,20 @@ def test_robline_calibrate_prints_the_table_and_writes_the_database(tmp_path, ca
     assert "unknown option 'nope'" in capsys.readouterr().err
     assert main(["calibrate", "local_map", "--db", str(path)]) == 2
     assert "not available yet" in capsys.readouterr().err
+
+
+def test_a_stop_during_a_stage_is_reported_as_a_stop(db, task) -> None:
+    job = Job(task("  - home\n  - calibrate: {stage: camera_tcf, repeats: 2, extra: 2}\n"), db)
+    cell = cell_at_start(db, job)
+    moves = []
+
+    def stop_soon(t, q) -> None:
+        moves.append(t)
+        if len(moves) == 200:  # well inside the stage's own moves
+            job.stop("test stop")
+            cell.stop()
+
+    cell.on_sample = stop_soon
+    result = job.run(cell)
+    assert not result.ok and "stopped (test stop) at step 2" in result.stopped
+    assert db.head() == 1
