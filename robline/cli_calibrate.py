@@ -33,8 +33,8 @@ Options (-o KEY=VALUE, the same as a task's calibrate step; lengths mm, angles d
   camera_tcf: tool, dot, repeats (10), move (8 mm), angle (120), extra (45), spread,
               method (lsq | closed_form), speed (50%), view_margin (1.5 mm),
               max_std {xy, theta}, max_change {xy, theta}, max_residual
-  tablet_tcf: tool, probe, tablet, repeats (10), move (20 mm), angle (90), extra (5),
-              spread, turn_probe (true), hover (2 mm), edge_margin (10 mm), method, speed,
+  tablet_tcf: tool, probe, tablet, repeats (10), move (20 mm), angle (90), extra (20),
+              spread, turn_probe (true), hover (2 mm), edge_margin (10 mm), method, speed (80%),
               max_std {xy}, max_change {xy}, max_residual
   tcf_z:      tool, camera (or none), at (cal_dot), offset ([15, 0] mm), repeats (5),
               z_vac (skip the touch-off), clearance, overtravel, touch_speed (5 mm/s),

@@ -3,7 +3,6 @@ the truth (robot errors off: the method's own accuracy), and its refusals."""
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 import pytest

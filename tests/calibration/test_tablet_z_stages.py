@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 import pytest
@@ -82,3 +81,12 @@ def test_tcf_z_without_a_surface_in_reach_changes_nothing(tmp_path) -> None:
         get_stage("tcf_z").run({"offset": [60, 0], "overtravel": 1,  # the table is 4 mm lower
                                 "camera": "none"}, rig.context())
     assert rig.db.head() == 1
+
+
+def test_tcf_z_with_a_caliper_z_vac_still_touches_for_the_camera(tmp_path) -> None:
+    rig = Rig(tmp_path, scara_spec(robot_errors=False), 3)
+    z_true = rig.true_T_e_tcf("vacuum")[2, 3]
+    c = get_stage("tcf_z").run({"z_vac": f"{z_true * 1e3} mm"}, rig.context())
+    assert c.changes["vacuum"][2, 3] == pytest.approx(z_true, abs=1e-12)  # written as given
+    assert len(c.data["touch_heights"]) == 5  # Z_LJF1 for Z_cam = Z_vac + Z_LJF2 - Z_LJF1
+    assert abs(c.changes["camera"][2, 3] - rig.true_T_e_tcf("camera")[2, 3]) < Z_CAM_TOL

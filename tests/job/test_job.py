@@ -10,7 +10,6 @@ import numpy as np
 import pytest
 
 from robline.calibration import stage as stages
-from robline.cell.spec import BASE
 from robline.cli import main
 from robline.cli_run import start_joints
 from robline.geometry import MM, trans
