@@ -107,7 +107,8 @@ DEV_XY, DEV_Z, DEV_ANGLE = 0.3 * MM, 0.2 * MM, 0.3 * DEG  #: the true TCF's devi
 # image formation (the cells' simulation.camera defaults)
 BLUR_PX, NOISE_GREY, DARK, LIGHT = 0.8, 2.0, 40.0, 200.0
 DOT_RADIUS = 0.5 * MM
-# robline's design (the camera_tcf stage's defaults)
+# robline's design: the paper's triples (the camera_tcf stage's move; its default turn is now
+# 120° with 45 extra turns, here N/3 triples of a 90° turn, spread about the dot)
 MOVE = 8 * MM  #: configuration 1 -> 2 along the flange X
 TURN = 90 * DEG  #: configuration 1 -> 3 about the flange Z, alternating sign
 # OpenCV's camera and target
