@@ -42,12 +42,26 @@ frames:
   p1:        {kind: feature, parent: p_ref, xyz: [10, 10, 0]}
   p2:        {kind: feature, parent: p_ref, xyz: [170, 10, 0]}
   p3:        {kind: feature, parent: p_ref, xyz: [10, 120, 0]}
+  # more mapping features for the local map of p_region (dots on the board, clear of
+  # the parts and holes, at least 50 mm apart: one dot in the camera's view at a time)
+  p4:        {kind: feature, parent: p_ref, xyz: [170, 120, 0]}
+  p5:        {kind: feature, parent: p_ref, xyz: [65, 10, 0]}
+  p6:        {kind: feature, parent: p_ref, xyz: [115, 10, 0]}
+  p7:        {kind: feature, parent: p_ref, xyz: [65, 125, 0]}
+  p8:        {kind: feature, parent: p_ref, xyz: [115, 125, 0]}
   a_region:  {kind: region, xyz: [250, 180, 0], size: [200, 150]}
   a_board:   {kind: fixture, parent: a_region, xyz: [100, 75, 10], shape: {box: [200, 150, 20]}}
   a_ref:     {kind: reference, parent: a_region, xyz: [10, 10, 20]}
   a1:        {kind: feature, parent: a_ref, xyz: [10, 10, 0]}
   a2:        {kind: feature, parent: a_ref, xyz: [170, 10, 0]}
   a3:        {kind: feature, parent: a_ref, xyz: [10, 120, 0]}
+  # more mapping features for the local map of a_region (dots on the board, clear of
+  # the parts and holes, at least 50 mm apart: one dot in the camera's view at a time)
+  a4:        {kind: feature, parent: a_ref, xyz: [170, 120, 0]}
+  a5:        {kind: feature, parent: a_ref, xyz: [65, 10, 0]}
+  a6:        {kind: feature, parent: a_ref, xyz: [115, 10, 0]}
+  a7:        {kind: feature, parent: a_ref, xyz: [65, 125, 0]}
+  a8:        {kind: feature, parent: a_ref, xyz: [115, 125, 0]}
   # holes and pockets on the assembly board, each with the paper's tolerance
   hole1: {kind: target, parent: a_ref, xyz: [40, 40, 0], part: chip1, tolerance: {position: 0.127, orientation: 0.2}}
   hole2: {kind: target, parent: a_ref, xyz: [40, 80, 0], rpy: [0, 0, 90], part: chip2, tolerance: {position: 0.127, orientation: 0.2}}
