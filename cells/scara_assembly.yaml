@@ -62,6 +62,20 @@ frames:
   a6:        {kind: feature, parent: a_ref, xyz: [115, 10, 0]}
   a7:        {kind: feature, parent: a_ref, xyz: [65, 125, 0]}
   a8:        {kind: feature, parent: a_ref, xyz: [115, 125, 0]}
+  # fiducials: two dots on each part's top face along its X axis, for the rigid-body
+  # location of the part as delivered (rigid_body, mode 2d); they move with the part
+  chip1_f1: {kind: feature, parent: chip1, xyz: [-7, 0, 4]}
+  chip1_f2: {kind: feature, parent: chip1, xyz: [7, 0, 4]}
+  chip2_f1: {kind: feature, parent: chip2, xyz: [-9, 0, 4]}
+  chip2_f2: {kind: feature, parent: chip2, xyz: [9, 0, 4]}
+  cylinder3_f1: {kind: feature, parent: cylinder3, xyz: [-4, 0, 20]}
+  cylinder3_f2: {kind: feature, parent: cylinder3, xyz: [4, 0, 20]}
+  block4_f1: {kind: feature, parent: block4, xyz: [-5, 0, 15]}
+  block4_f2: {kind: feature, parent: block4, xyz: [5, 0, 15]}
+  block5_f1: {kind: feature, parent: block5, xyz: [-4, 0, 15]}
+  block5_f2: {kind: feature, parent: block5, xyz: [4, 0, 15]}
+  block6_f1: {kind: feature, parent: block6, xyz: [-3.5, 0, 15]}
+  block6_f2: {kind: feature, parent: block6, xyz: [3.5, 0, 15]}
   # holes and pockets on the assembly board, each with the paper's tolerance
   hole1: {kind: target, parent: a_ref, xyz: [40, 40, 0], part: chip1, tolerance: {position: 0.127, orientation: 0.2}}
   hole2: {kind: target, parent: a_ref, xyz: [40, 80, 0], rpy: [0, 0, 90], part: chip2, tolerance: {position: 0.127, orientation: 0.2}}

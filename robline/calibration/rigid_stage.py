@@ -37,11 +37,12 @@ from robline.calibration.stage import CalibrationError, CalibrationStage, Correc
 from robline.errors import RoblineError
 from robline.geometry import se3
 from robline.plan.targets import lift, tcf_on_target
-from robline.sensors.camera import CameraError, CameraModel, find_dot
+from robline.sensors.camera import CameraError, CameraModel, find_dot_near
 from robline.trajectory.line import plan_line_move
 
 OPTIONS = ("frame", "features", "camera", "touch", "mode", "sigma", "k_sigma", "max_rotation",
-           "max_shift", "clearance", "overtravel", "touch_speed", "speed")
+           "max_shift", "search", "clearance", "overtravel", "touch_speed", "speed")
+SEARCH = 3.5e-3  #: the dot is looked for within this of the image centre [m]
 SIGMA = 0.1e-3  #: default measurement uncertainty on an uncompensated robot [m]
 MAX_SHIFT = 5e-3  #: the largest shift of F' accepted by default [m]
 CLEARANCE, OVERTRAVEL, TOUCH_SPEED = 5e-3, 3e-3, 5e-3  #: guarded moves, as tcf_z [m, m/s]
@@ -71,6 +72,7 @@ class RigidSetup:
     k_sigma: float
     max_rotation: float
     max_shift: float
+    search_px: int
     touch_speed: float
     speed: float
     q_retract: np.ndarray
@@ -119,6 +121,7 @@ def plan_rigid(options: dict[str, Any], context: StageContext) -> RigidSetup:
     k_sigma = opts.number("k_sigma", K_SIGMA, 1.0, 100.0)
     max_rotation = opts.quantity("max_rotation", MAX_ROTATION, "angle", 0.0, math.radians(15))
     max_shift = opts.quantity("max_shift", MAX_SHIFT, "length", 0.0, 0.05)
+    search = opts.quantity("search", SEARCH, "length", 0.5e-3, 0.02)
     touch_speed = opts.quantity("touch_speed", TOUCH_SPEED, "length", 0.1e-3, 0.05)
     speed = opts.percent("speed", SPEED_SCALE)
     robot = context.robot
@@ -149,8 +152,9 @@ def plan_rigid(options: dict[str, Any], context: StageContext) -> RigidSetup:
     last_tool = touch if mode == "3d" else cam
     q_retract = solve(robot, lift(robot.fk_tcf(q, last_tool), APPROACH), last_tool, q,
                       "the retract")
+    px = CameraModel.from_tool(robot.tools[cam].params).pixel_size
     return RigidSetup(frame, cam, touch, mode, features, sigma, k_sigma, max_rotation,
-                      max_shift, touch_speed, speed, q_retract)
+                      max_shift, int(round(search / px)), touch_speed, speed, q_retract)
 
 
 def _chain(s: RigidSetup) -> list[tuple[np.ndarray, str]]:
@@ -189,8 +193,8 @@ class RigidBodyStage(CalibrationStage):
             if k:  # a board several mm off: look where the features seen so far put it
                 f = _predicted(s, f, T_m_F, seen, robot, ctrl.joints())
             mover.go(f.q_camera, f"the camera over {f.name!r}")
-            try:
-                m = find_dot(camera.capture())
+            try:  # the dot near the image centre: a second fiducial may be in view too
+                m = find_dot_near(camera.capture(), model.centre_px, s.search_px)
             except CameraError as exc:
                 raise CalibrationError(f"rigid_body: feature {f.name!r}: {exc}; nothing was "
                                        "changed") from None

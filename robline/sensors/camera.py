@@ -17,6 +17,7 @@ So a dot right of the image centre has X_v > 0 and a dot below it (larger row) h
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import cv2
@@ -261,6 +262,24 @@ def find_dot(image: np.ndarray, *, bright: bool = True, min_area_px: int = 12,
         x_px=cx, y_px=cy, area_px=total / contrast, pixel_count=int(stats[k, cv2.CC_STAT_AREA]),
         sigma_x_px=sx, sigma_y_px=sy, background=abs(bg), contrast=contrast,
         noise_sigma=noise_local, threshold=thr, rejected_blobs=rejected)
+
+
+def find_dot_near(image: np.ndarray, near_px: tuple[float, float], half_window_px: int,
+                  **options: float) -> DotMeasurement:
+    """`find_dot` within a window of +-`half_window_px` [px] around `near_px` (x, y) [px],
+    where the dot is expected: other dots farther away (a second fiducial on a small part)
+    do not count. The measurement is in the whole image's pixel coordinates."""
+    img = np.asarray(image)
+    h, w = img.shape[:2]
+    x0 = max(int(round(near_px[0])) - half_window_px, 0)
+    y0 = max(int(round(near_px[1])) - half_window_px, 0)
+    x1 = min(int(round(near_px[0])) + half_window_px + 1, w)
+    y1 = min(int(round(near_px[1])) + half_window_px + 1, h)
+    if x1 - x0 < 8 or y1 - y0 < 8:
+        raise DotNotFoundError(f"the window around ({near_px[0]:.1f}, {near_px[1]:.1f}) px lies "
+                               "outside the image")
+    m = find_dot(img[y0:y1, x0:x1], **options)  # type: ignore[arg-type]
+    return dataclasses.replace(m, x_px=m.x_px + x0, y_px=m.y_px + y0)
 
 
 @dataclass(frozen=True)

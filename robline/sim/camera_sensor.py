@@ -1,7 +1,8 @@
 """`VirtualCamera`: the virtual cell's camera, imaging the TRUE feature dots under the TRUE TCF.
 
 `capture()` looks from the camera's true TCF (the true flange pose, repeatability noise
-included, times the true `T_e_tcf`): every fixed frame of kind `feature` (cal_dot, p1..a3) is
+included, times the true `T_e_tcf`): every fixed frame of kind `feature` (cal_dot, p1..a8;
+a fiducial on a part goes where the part is now, as delivered, held or placed) is
 projected orthographically into the true vision frame v (the TCF: object plane at z = 0,
 X_v along columns, Y_v along rows, Z_v down the view), converted to pixels with the TRUE
 camera model (nominal pixel size times 1 + `simulation.camera.pixel_size_error`) and rendered
@@ -52,6 +53,17 @@ def _shape_radius(shape: object) -> float | None:
     return None
 
 
+def _part_of(spec: object, name: str) -> str | None:
+    """The part a frame hangs on (a fiducial on a part), or None."""
+    frames = spec.frames  # type: ignore[attr-defined]
+    parent = frames[name].parent
+    while parent is not None and parent in frames:
+        if frames[parent].kind == "part":
+            return parent
+        parent = frames[parent].parent
+    return None
+
+
 class VirtualCamera:
     """The camera tool `tool` of a `VirtualCell` (see the module docstring)."""
 
@@ -66,10 +78,15 @@ class VirtualCamera:
         self._true_model = camera_model(spec, (1.0 + optics.pixel_size_error[0],
                                                1.0 + optics.pixel_size_error[1]))
         self._dots = {}  # feature name -> radius [m]
+        self._on_part: dict[str, tuple[str, np.ndarray]] = {}  # feature -> (part, T_part_f)
         for name, f in cell.spec.frames.items():
             if f.kind == "feature" and root_of(cell.spec, name) == WORLD:
                 r = _shape_radius(f.attrs.get("shape"))
                 self._dots[name] = optics.dot_radius if r is None else r
+                part = _part_of(cell.spec, name)
+                if part is not None:  # a fiducial: it goes where its part goes
+                    truth = cell._truth
+                    self._on_part[name] = (part, inv(truth.T_w(part)) @ truth.T_w(name))
 
     def dots_in_view(self) -> list[tuple[str, float, float, float]]:
         """(name, x_v, y_v, z_v) [m] of each feature dot imaged now, TRUE (simulation only)."""
@@ -77,8 +94,13 @@ class VirtualCamera:
         m, o = self._true_model, self._optics
         w, h = m.image_size
         out = []
+        parts = self._cell._part_poses() if self._on_part else {}
         for name, r in self._dots.items():
-            p = T_v_w @ self._cell._truth.T_w(name)[:, 3]
+            if name in self._on_part:
+                part, T_part_f = self._on_part[name]
+                p = T_v_w @ (parts[part] @ T_part_f)[:, 3]
+            else:
+                p = T_v_w @ self._cell._truth.T_w(name)[:, 3]
             x, y = m.vision_to_pixel(p[0], p[1])
             reach = r / m.pixel_size_xy[0] + 4 * self._blur(p[2]) + 2  # [px], generous
             if abs(p[2]) > o.view_depth:

@@ -3,6 +3,7 @@ the truth (robot errors off: the method's own accuracy), and its refusals."""
 
 from __future__ import annotations
 
+import math
 
 import numpy as np
 import pytest
@@ -67,3 +68,20 @@ def test_a_shift_beyond_the_gate_changes_nothing(rig) -> None:
     with pytest.raises(CalibrationError, match="more than max_shift"):
         get_stage("rigid_body").run({"frame": "p_ref", "max_shift": 0.5}, rig.context())
     assert rig.db.head() == head
+
+
+#: a part located by its two fiducials (robot errors off): the camera's noise over 7-18 mm
+PART_POSITION_TOL = 0.03e-3
+PART_ANGLE_TOL = math.radians(0.25)
+
+
+@pytest.mark.parametrize("part", ["chip1", "block6"])
+def test_a_delivered_part_is_located_by_its_fiducials(rig, part) -> None:
+    c = get_stage("rigid_body").run({"frame": part, "mode": "2d"}, rig.context())
+    assert set(c.data["deviations"]) == {f"{part}_f1", f"{part}_f2"}
+    parent = rig.db.frame(part).parent
+    d = se3.inv(rig.cell._truth.T_w(part)) @ rig.db.resolve("world", parent) @ c.changes[part]
+    before = se3.inv(rig.cell._truth.T_w(part)) @ rig.db.resolve("world", part)
+    assert np.hypot(*before[:2, 3]) > 0.1e-3
+    assert np.hypot(*d[:2, 3]) < PART_POSITION_TOL
+    assert abs(math.atan2(d[1, 0], d[0, 0])) < PART_ANGLE_TOL

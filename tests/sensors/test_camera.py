@@ -8,7 +8,7 @@ import pytest
 
 from robline.errors import RoblineError
 from robline.sensors.camera import (CameraError, CameraModel, DotAtBorderError,
-                                    DotNotFoundError, MultipleDotsError, find_dot)
+                                    DotNotFoundError, MultipleDotsError, find_dot, find_dot_near)
 from robline.sim.camera import render_dot, render_dots
 
 #: the paper's low-resolution camera, (width, height) [px]
@@ -264,3 +264,12 @@ def test_bad_models_are_refused() -> None:
         CameraModel((0, 240), 1e-4)
     with pytest.raises(CameraError):
         CameraModel(IMAGE_SIZE, 1e-4, pixel_ratio=0.0)
+
+
+def test_find_dot_near_ignores_a_second_dot_outside_its_window() -> None:
+    rng = np.random.default_rng(11)
+    img = render_dots([(100.3, 120.7), (240.0, 118.0)], 10.0, rng=rng)
+    with pytest.raises(MultipleDotsError):
+        find_dot(img)
+    m = find_dot_near(img, (110.0, 115.0), 60)
+    assert abs(m.x_px - 100.3) < 0.05 and abs(m.y_px - 120.7) < 0.05

@@ -139,3 +139,16 @@ def test_camera_section_defaults_and_errors() -> None:
                 {"blurr_sigma": 1}, {"pixel_size_error": [0.1, 0, 0]}):
         with pytest.raises(SimulationConfigError, match="simulation.camera"):
             parse_config(spec, {"camera": bad})
+
+
+def test_a_fiducial_moves_with_its_part() -> None:
+    """A part's fiducial is imaged where the part is now, not where it was delivered."""
+    spec = spec_of("scara")
+    cell, nom = VirtualCell(spec, truth=Truth.ideal(spec)), Nominal(spec)
+    nom.move(cell, nom.T_m_tcf_on("chip1_f1"), "camera")
+    cam = cell.sensor("camera")
+    seen = {n: np.array([x, y]) for n, x, y, _ in cam.dots_in_view()}
+    assert np.hypot(*seen["chip1_f1"]) < 1e-9
+    cell._parts["chip1"].T_w = cell._parts["chip1"].T_w @ pose(np.eye(3), (1e-3, 0.0, 0.0))
+    seen = {n: np.array([x, y]) for n, x, y, _ in cam.dots_in_view()}
+    assert np.hypot(*seen["chip1_f1"]) == pytest.approx(1e-3, abs=1e-9)  # the part slid 1 mm
