@@ -40,9 +40,11 @@ from robline.plan.targets import lift, tcf_on_target
 from robline.sensors.camera import CameraError, CameraModel, find_dot_near
 from robline.trajectory.line import plan_line_move
 
-OPTIONS = ("frame", "features", "camera", "touch", "mode", "sigma", "k_sigma", "max_rotation",
-           "max_shift", "search", "clearance", "overtravel", "touch_speed", "speed")
+OPTIONS = ("frame", "features", "camera", "touch", "mode", "looks", "sigma", "k_sigma",
+           "max_rotation", "max_shift", "search", "clearance", "overtravel", "touch_speed", "speed")
 SEARCH = 3.5e-3  #: the dot is looked for within this of the image centre [m]
+LOOKS = 3  #: images of each feature, each after a fresh arrival (averaged)
+LOOK_LIFT = 5e-3  #: the camera backs off this far between looks [m]
 SIGMA = 0.1e-3  #: default measurement uncertainty on an uncompensated robot [m]
 MAX_SHIFT = 5e-3  #: the largest shift of F' accepted by default [m]
 CLEARANCE, OVERTRAVEL, TOUCH_SPEED = 5e-3, 3e-3, 5e-3  #: guarded moves, as tcf_z [m, m/s]
@@ -73,6 +75,7 @@ class RigidSetup:
     max_rotation: float
     max_shift: float
     search_px: int
+    looks: int
     touch_speed: float
     speed: float
     q_retract: np.ndarray
@@ -122,6 +125,7 @@ def plan_rigid(options: dict[str, Any], context: StageContext) -> RigidSetup:
     max_rotation = opts.quantity("max_rotation", MAX_ROTATION, "angle", 0.0, math.radians(15))
     max_shift = opts.quantity("max_shift", MAX_SHIFT, "length", 0.0, 0.05)
     search = opts.quantity("search", SEARCH, "length", 0.5e-3, 0.02)
+    looks = opts.integer("looks", LOOKS, 1, 50)
     touch_speed = opts.quantity("touch_speed", TOUCH_SPEED, "length", 0.1e-3, 0.05)
     speed = opts.percent("speed", SPEED_SCALE)
     robot = context.robot
@@ -154,7 +158,7 @@ def plan_rigid(options: dict[str, Any], context: StageContext) -> RigidSetup:
                       "the retract")
     px = CameraModel.from_tool(robot.tools[cam].params).pixel_size
     return RigidSetup(frame, cam, touch, mode, features, sigma, k_sigma, max_rotation,
-                      max_shift, int(round(search / px)), touch_speed, speed, q_retract)
+                      max_shift, int(round(search / px)), looks, touch_speed, speed, q_retract)
 
 
 def _chain(s: RigidSetup) -> list[tuple[np.ndarray, str]]:
@@ -193,15 +197,27 @@ class RigidBodyStage(CalibrationStage):
             if k:  # a board several mm off: look where the features seen so far put it
                 f = _predicted(s, f, T_m_F, seen, robot, ctrl.joints())
             mover.go(f.q_camera, f"the camera over {f.name!r}")
-            try:  # the dot near the image centre: a second fiducial may be in view too
-                m = find_dot_near(camera.capture(), model.centre_px, s.search_px)
-            except CameraError as exc:
-                raise CalibrationError(f"rigid_body: feature {f.name!r}: {exc}; nothing was "
-                                       "changed") from None
-            v = model.pixel_to_vision(m.x_px, m.y_px)
-            p = robot.robot.fk(ctrl.joints()) @ T_e_v @ np.array([v[0], v[1], 0.0, 1.0])
-            d = f.T_m_M[:3, :3].T @ (p[:3] - f.T_m_M[:3, 3])
-            seen[f.name] = {"dx": float(d[0]), "dy": float(d[1]), "v": [float(v[0]), float(v[1])]}
+            q_up = None
+            looks = []
+            for j in range(s.looks):
+                if j:  # a fresh arrival each look: its repeatability noise averages out
+                    if q_up is None:
+                        q_up = solve(robot, lift(robot.fk_tcf(f.q_camera, s.camera), LOOK_LIFT),
+                                     s.camera, f.q_camera, f"the camera above {f.name!r}")
+                    mover.go(q_up, f"the camera above {f.name!r}")
+                    mover.go(f.q_camera, f"the camera over {f.name!r}")
+                try:  # the dot near the image centre: a second fiducial may be in view too
+                    m = find_dot_near(camera.capture(), model.centre_px, s.search_px)
+                except CameraError as exc:
+                    raise CalibrationError(f"rigid_body: feature {f.name!r}: {exc}; nothing "
+                                           "was changed") from None
+                v = model.pixel_to_vision(m.x_px, m.y_px)
+                p = robot.robot.fk(ctrl.joints()) @ T_e_v @ np.array([v[0], v[1], 0.0, 1.0])
+                looks.append(f.T_m_M[:3, :3].T @ (p[:3] - f.T_m_M[:3, 3]))
+            d = np.mean(looks, axis=0)
+            seen[f.name] = {"dx": float(d[0]), "dy": float(d[1]), "looks": len(looks),
+                            "look_std": float(np.std(np.array(looks)[:, :2])) if s.looks > 1
+                            else 0.0}
             if f.q_top is not None:
                 mover.go(f.q_top, f"the touch-off above {f.name!r}")
                 try:
