@@ -1,0 +1,56 @@
+# yaml-language-server: $schema=../robline/schemas/task.schema.json
+#
+# The paper's six-part assembly (Red & Wang 1997, Fig. 12) on the SCARA cell, with its
+# calibration first (work in progress, issue 5): the tools' Z by touch-off and focus, the
+# camera and vacuum TCFs, then each part located by its two fiducials as delivered; then
+# pick each part and place it in its hole. The local maps of the robot's inaccuracy in
+# p_region and a_region come next; until then the robot's own error (0.5-1 mm between the
+# boards) still takes the parts out of tolerance.
+#   robline run tasks/assembly_calibrated.yaml
+#
+# Units: a bare number is in mm (lengths), deg (angles), s (times), mm/s (line
+# speeds); a string may carry its unit: "0.5 in", "500 ms", "0.1 m/s".
+# Joint speeds are a percent of the cell's joint limits: "30%".
+task: assembly_calibrated
+description: Calibrate the tools, locate the parts, then the six-part assembly (SCARA)
+cell: ../cells/scara_assembly.yaml   # or  db: ../scara.db  (an existing database); paths from this folder
+tool: vacuum                         # the default tool of every step
+speed: {joint: 50%, line: 50 mm/s}   # default speeds: joint moves (movej, home), straight lines (movel)
+home: {shoulder: 0, elbow: 90, quill: 0, wrist: 0}   # deg; the quill (prismatic) in mm
+
+steps:
+  - home
+  - calibrate: {stage: tcf_z, tool: vacuum, camera: camera}
+  - calibrate: {stage: camera_tcf, tool: camera}
+  - calibrate: {stage: tablet_tcf, tool: vacuum}
+  - home
+  # each part as delivered (up to 2 mm and 5 deg off): its two fiducials, planar rigid body
+  - calibrate: {stage: rigid_body, frame: chip1, mode: 2d}
+  - calibrate: {stage: rigid_body, frame: chip2, mode: 2d}
+  - calibrate: {stage: rigid_body, frame: cylinder3, mode: 2d}
+  - calibrate: {stage: rigid_body, frame: block4, mode: 2d}
+  - calibrate: {stage: rigid_body, frame: block5, mode: 2d}
+  - calibrate: {stage: rigid_body, frame: block6, mode: 2d}
+
+  - pick: chip1
+  # `place` does the same at the target `at`, switching the vacuum off.
+  - place: {part: chip1, at: hole1}
+
+  - pick: chip2
+  - place: {part: chip2, at: hole2}  # hole2 is turned 90 deg: the part turns with it
+
+  # Every option can be given: slower, longer lines for the tight, tall cylinder
+  # (hole3 tolerance 0.0381 mm; the cylinder is 20 mm tall).
+  - pick: {part: cylinder3, grip: cylinder3_grip, approach: 30, retract: 30, speed: 20 mm/s}
+  - place: {part: cylinder3, at: hole3, approach: 30, retract: 30, speed: 10 mm/s, dwell: 0.3}
+
+  - pick: block4
+  - place: {part: block4, at: hole4}
+
+  - pick: block5
+  - place: {part: block5, at: hole5}  # hole5 is turned 45 deg
+
+  - pick: block6
+  - place: {part: block6, at: hole6, speed: 20 mm/s}   # tolerance 0.0508 mm
+
+  - home
