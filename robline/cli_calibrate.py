@@ -42,6 +42,9 @@ Options (-o KEY=VALUE, the same as a task's calibrate step; lengths mm, angles d
               max_focus_mismatch
   rigid_body: frame (required), features (those under it), camera, touch (vacuum, or none),
               mode (3d | 2d), sigma (0.1 mm), k_sigma (5), max_rotation (15), max_shift (5 mm)
+  local_map:  region (required), features (those in its footprint, not on parts), camera,
+              turns ([0, -60, -120] deg), repeats (3), holdout ([]), models (all), lever (true),
+              search (3 mm), speed (50%), max_std {xy}, max_change {xy, theta}, max_residual
 """
 
 
@@ -50,7 +53,8 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("calibrate", help="run a calibration stage and update the database",
                        description=__doc__, epilog=EPILOG,
                        formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("stage", help="the stage: tcf_z, camera_tcf, tablet_tcf, rigid_body")
+    p.add_argument("stage", help="the stage: tcf_z, camera_tcf, tablet_tcf, rigid_body, "
+                                 "local_map")
     p.add_argument("--db", required=True, help="the cell database to calibrate and update")
     p.add_argument("--tool", help="the tool to calibrate (default: the stage's own choice)")
     p.add_argument("-o", "--option", action="append", default=[], metavar="KEY=VALUE",
@@ -108,7 +112,8 @@ def _calibrate(args: argparse.Namespace) -> int:
         print()
         data = {**correction.data, "stage": correction.stage}
         report = (tcf_report if "closed_form" in data else
-                  rigid_report if "deviations" in data else z_report)
+                  rigid_report if "deviations" in data else
+                  map_report if data["stage"] == "local_map" else z_report)
         print("\n".join(report(data)))
         if args.json:
             Path(args.json).write_text(json.dumps(plain_json(correction.data), indent=2),
@@ -212,6 +217,39 @@ def rigid_report(data: dict[str, Any]) -> list[str]:
             f"robot motion {data['motion_time']:.1f} s, computing {data['compute_time']:.2f} s"]
 
 
+def map_report(data: dict[str, Any]) -> list[str]:
+    """The local_map stage's result: every candidate's leave-one-feature-out score, the
+    chosen model, the held-out misses, each feature's miss, the motion."""
+    def mm(v: Any) -> str:
+        return "-" if v is None else f"{v * TO_MM:.4f}"
+
+    rows = [[sc["model"] + (" *" if sc["model"] == data["model"] else ""), str(sc["parameters"]),
+             mm(sc["loo_rms"]), mm(None if sc["loo_se"] is None else math.sqrt(sc["loo_se"])),
+             sc["why"][:50]] for sc in data["scores"]]
+    held = data.get("held_out") or {}
+    feats = [[f, mm(v), "held out" if f in data["holdout"] else ""]
+             for f, v in data["per_feature_rms"].items()]
+    lines = [f"local map of {data['region']!r} with {data['camera']!r}: "
+             f"{len(data['readings'])} looks at {len(data['features'])} features, yaws "
+             f"{', '.join(f'{t * TO_DEG:g}' for t in data['turns'])} deg, {data['repeats']} sweeps"
+             + (f"; skipped {len(data['skipped'])} unreachable looks" if data["skipped"] else ""),
+             table(["model", "params", "LOO RMS [mm]", "sqrt(SE) [mm]", "not scored"], rows,
+                   right=[1, 2, 3]),
+             f"chosen {data['model']} (the simplest within one standard error of the best); fit "
+             f"RMS {mm(data['fit'].get('rms'))} mm"
+             + (f"; held-out {held['n']} looks: mean {mm(held['mean'])}, worst "
+                f"{mm(held['worst'])}, RMS {mm(held['rms'])} mm" if held else ""),
+             table(["feature", "RMS miss [mm]", ""], feats, right=[1])]
+    if data.get("tcf"):
+        lines.append("camera lever correction in this region: " + "; ".join(
+            f"{k} x {v[0] * TO_MM:+.4f} y {v[1] * TO_MM:+.4f} mm" for k, v in data["tcf"].items()))
+    lines.append(f"largest correction {mm(data['change'][0])} mm, "
+                 f"{data['change'][1] * TO_DEG:.4f} deg; gates passed: "
+                 + "; ".join(data.get("gates", [])))
+    lines.append(f"robot motion {data['motion_time']:.1f} s, computing {data['compute_time']:.2f} s")
+    return lines
+
+
 def calibration_summary(data: dict[str, Any]) -> str:
     """One line for `robline db history`: a TCF run's result and its statistics."""
     if isinstance(data, dict) and data.get("stage") == "tcf_z":
@@ -226,6 +264,10 @@ def calibration_summary(data: dict[str, Any]) -> str:
         return (f"rigid_body {data['frame']} ({data['mode']}, {len(data['deviations'])} "
                 f"features): moved {data['shift'] * TO_MM:.4f} mm, {data['angle'] * TO_DEG:.4f} deg; "
                 f"residual {data['residual_rms'] * TO_MM:.4f} mm")
+    if isinstance(data, dict) and data.get("stage") == "local_map":
+        return (f"local_map {data['region']} ({data['model']}, {len(data['readings'])} looks at "
+                f"{len(data['features'])} features): residual {data['residual'] * TO_MM:.4f} mm "
+                f"RMS ({'held out' if data['holdout'] else 'leave-one-out'})")
     if not isinstance(data, dict) or "closed_form" not in data or "lsq" not in data:
         return ""
     std = data["closed_form"]["std"]
@@ -239,5 +281,5 @@ def calibration_summary(data: dict[str, Any]) -> str:
             + f"; residual {lsq['residual_rms'] * TO_MM:.4f} mm")
 
 
-__all__ = ["add_commands", "calibration_summary", "parse_options", "plain_json", "rigid_report",
-           "tcf_report", "z_report"]
+__all__ = ["add_commands", "calibration_summary", "map_report", "parse_options", "plain_json",
+           "rigid_report", "tcf_report", "z_report"]

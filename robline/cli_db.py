@@ -165,22 +165,31 @@ def _history(args: argparse.Namespace) -> int:
                 "data": r.data, "changes": [{"frame": c.frame, "old": None if c.old is None else
                                              pose_json(c.old), "new": pose_json(c.new)}
                                             for c in r.changes
-                                            if not args.frame or c.frame == name]}
+                                            if not args.frame or c.frame == name],
+                "models": [{"region": m.region, "old": m.old, "new": m.new} for m in r.models
+                           if not args.frame or m.region == name]}
                 for r in revs], indent=2))
             return 0
         if args.frame:
             rows = []
             for r in revs:
-                c = next(c for c in r.changes if c.frame == name)
+                c = next((c for c in r.changes if c.frame == name), None)
+                if c is None:  # a revision that set only the region's local error model
+                    m = next(m for m in r.models if m.region == name)
+                    what = "model removed" if m.new is None else f"model {m.new.get('model', '?')}"
+                    rows.append([r.id, r.time[:19], r.source, what, "", "", r.reason])
+                    continue
                 rows.append([r.id, r.time[:19], r.source, xyz_mm(c.new), rpy_deg(c.new),
                              delta(c.old, c.new), r.reason])
             print(f"history of {name}")
             print(table(["rev", "time (UTC)", "source", "xyz [mm]", "rpy [deg]", "moved by",
                          "reason"], rows, right=[0]))
         else:
-            rows = [[r.id, r.time[:19], r.source, len(r.changes),
-                     ", ".join(c.frame for c in r.changes[:4]) + (" ..." if len(r.changes) > 4
-                                                                   else ""), r.reason]
+            def changed(r) -> str:
+                names = [c.frame for c in r.changes] + [f"model {m.region}" for m in r.models]
+                return ", ".join(names[:4]) + (" ..." if len(names) > 4 else "")
+
+            rows = [[r.id, r.time[:19], r.source, len(r.changes), changed(r), r.reason]
                     for r in revs]
             print(table(["rev", "time (UTC)", "source", "frames", "changed", "reason"], rows,
                         right=[0, 3]))

@@ -126,11 +126,14 @@ def _print_errors(errors: list[PlanError]) -> None:
 
 
 def _plan_summary(plan: Plan) -> str:
+    from robline.plan.compensation import summary
+
     prof = plan.profile
     spent = ", ".join(f"{k} {v * 1e3:.1f} ms" for k, v in prof.items() if v > 0)
     n = sum(len(s.timed) for s in plan.steps)
+    targets = [c for s in plan.steps for c in s.planned.targets]
     return (f"{len(plan.steps)} steps, {n} motions and actions, planned cycle time "
-            f"{plan.duration:.2f} s ({spent})")
+            f"{plan.duration:.2f} s ({spent}); {summary(targets)}")
 
 
 def _check(args: argparse.Namespace) -> int:
@@ -145,7 +148,12 @@ def _check(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps({"task": script.name, "ok": plan.ok, "errors": [str(e) for e in plan.errors],
                           "planned_cycle_time_s": plan.duration, "planning_time_s": elapsed,
-                          "profile_s": plan.profile}, indent=2))
+                          "profile_s": plan.profile,
+                          "targets": [{"step": sp.planned.index + 1, "target": c.target,
+                                       "region": c.region, "model_revision": c.revision,
+                                       "delta": list(c.delta), "note": c.note}
+                                      for sp in plan.steps for c in sp.planned.targets]},
+                         indent=2))
     if not plan.ok:
         _print_errors(plan.errors)
         print(f"{args.task}: {len(plan.errors)} problem(s); nothing would move", file=sys.stderr)
@@ -245,6 +253,11 @@ def _print_run(result: RunResult, placements, placed_parts: set[str]) -> None:
         print("\ncalibrations (robline db history shows them again; --report has every sample):")
         for rev, data in done:
             print(f"  rev {rev}: {calibration_summary(data)}")
+    from robline.plan.compensation import summary
+
+    targets = [c for r in result.steps for c in r.targets]
+    if targets:
+        print(f"\nlocal maps, as planned when each step ran: {summary(targets)}")
     placements = [p for p in placements if p.part in placed_parts]
     if not placements:
         return

@@ -26,12 +26,14 @@ class CalibrationError(RoblineError):
 
 @dataclass(frozen=True)
 class Correction:
-    """New poses `T_parent_frame` [m] by frame, why, and the statistics and raw samples behind them."""
+    """New poses `T_parent_frame` [m] by frame, why, the statistics and raw samples behind
+    them, and new local error models by region (`robline.calibration.local_map`, JSON-safe)."""
 
     stage: str
     changes: dict[str, np.ndarray]
     reason: str
     data: dict[str, Any] = field(default_factory=dict)
+    models: dict[str, dict[str, Any]] = field(default_factory=dict)
 
 
 @dataclass
@@ -86,15 +88,18 @@ def get_stage(name: str) -> CalibrationStage:
 def _register() -> None:
     """Fill `STAGES` with the stage modules (imported late: they import this module)."""
     from robline.calibration.camera_stage import CameraTcfStage
+    from robline.calibration.map_stage import LocalMapStage
     from robline.calibration.tablet_stage import TabletTcfStage
     from robline.calibration.rigid_stage import RigidBodyStage
     from robline.calibration.z_stage import TcfZStage
 
-    for cls in (TcfZStage, CameraTcfStage, TabletTcfStage, RigidBodyStage):
+    for cls in (TcfZStage, CameraTcfStage, TabletTcfStage, RigidBodyStage, LocalMapStage):
         STAGES.setdefault(cls.name, cls)
 
 
 def apply_correction(db: CellDatabase, correction: Correction) -> int:
-    """Apply a correction in one transaction with its history entry; the new revision."""
+    """Apply a correction (poses and region models) in one transaction with its history
+    entry; the new revision."""
     data = {"stage": correction.stage, **correction.data}
-    return db.apply(correction.changes, "calibration", correction.reason, data)
+    return db.apply(correction.changes, "calibration", correction.reason, data,
+                    models=correction.models or None)

@@ -3,10 +3,12 @@
 Frames form two trees, rooted at `world` and `flange` (see `robline.cell.spec`).
 Each frame's value is its pose `T_parent_frame` [m]; every change adds a
 revision, and the value of a frame at revision r is its newest pose row not
-after r. Writes run in `BEGIN IMMEDIATE` transactions, all or nothing; reads
-that must agree with each other (a chain, a snapshot) run in one read
-transaction, so WAL snapshot isolation shows them one committed state while a
-calibration writes. A `CellDatabase` owns one connection: open one per thread.
+after r. A region (a frame of kind region) may also carry a local error model
+(a JSON object, `robline.calibration.local_map`), revisioned the same way: a
+revision may set poses, models, or both, in one transaction. Writes run in
+`BEGIN IMMEDIATE` transactions, all or nothing; reads that must agree with each
+other (a chain, a snapshot) run in one read transaction, so WAL snapshot
+isolation shows them one committed state while a calibration writes. A `CellDatabase` owns one connection: open one per thread.
 """
 
 from __future__ import annotations
@@ -26,12 +28,12 @@ from typing import Any
 import numpy as np
 
 from robline.cell import dbschema as ds
-from robline.cell.snapshot import Change, FrameRecord, Revision, Snapshot
+from robline.cell.snapshot import Change, FrameRecord, ModelChange, Revision, Snapshot
 from robline.cell.spec import CellSpec, FrameSpec, RobotSpec, ToolSpec
 from robline.errors import DatabaseError, RevisionNotFoundError
 from robline.geometry import se3
 
-__all__ = ["CellDatabase", "Change", "FrameRecord", "Revision", "Snapshot"]
+__all__ = ["CellDatabase", "Change", "FrameRecord", "ModelChange", "Revision", "Snapshot"]
 
 log = logging.getLogger(__name__)
 
@@ -131,14 +133,17 @@ class CellDatabase:
                     f"{path} is not a robline cell database (SQLite application_id "
                     f"{app_id:#x}, expected {ds.APPLICATION_ID:#x})"
                 )
-            if version != ds.SCHEMA_VERSION:
+            if version not in (1, ds.SCHEMA_VERSION):
                 raise DatabaseError(f"{path} has schema version {version}; this robline reads "
-                                    f"version {ds.SCHEMA_VERSION} only")
+                                    f"version {ds.SCHEMA_VERSION} (and migrates version 1)")
             if conn.execute("PRAGMA journal_mode=WAL").fetchone()[0] != "wal":
                 raise DatabaseError(f"{path}: cannot use SQLite WAL mode on this file system")
             conn.execute("PRAGMA foreign_keys=ON")
             conn.execute("PRAGMA synchronous=FULL")
             conn.execute(f"PRAGMA busy_timeout={int(BUSY_TIMEOUT * 1000)}")
+            if version == 1:
+                ds.migrate(conn, path)
+                log.info("migrated %s from schema version 1 to %d", path, ds.SCHEMA_VERSION)
         except sqlite3.Error as e:
             conn.close()
             raise DatabaseError(f"{path} is not a robline cell database: {e}") from e
@@ -243,7 +248,19 @@ class CellDatabase:
         def all_names() -> list[str]:  # near-name hints, read only when a lookup fails
             return [n for (n,) in conn.execute("SELECT name FROM frames")]
 
-        return Snapshot(rev, head, records, ids, all_names if names is not None else None)
+        models = self._models(conn, rev) if names is None else None
+        return Snapshot(rev, head, records, ids, all_names if names is not None else None, models)
+
+    @staticmethod
+    def _models(conn: sqlite3.Connection, rev: int, region: str | None = None
+                ) -> dict[str, tuple[int, dict[str, Any]]]:
+        """Each mapped region's (revision that set it, model) at `rev` (or only `region`)."""
+        where, params = "", {"rev": rev}
+        if region is not None:
+            where, params = "WHERE f.name = :name", {"rev": rev, "name": region}
+        return {name: (int(r), ds.loads(model))
+                for name, r, model in conn.execute(ds.MODELS_AT_REVISION.format(where=where), params)
+                if model is not None}
 
     # ---- reading -------------------------------------------------------
 
@@ -270,6 +287,19 @@ class CellDatabase:
         """T_a_b [m] at `revision`; `a` and `b` must be in the same tree."""
         with self._read() as conn:
             return self._load(conn, revision, [a, b]).resolve(a, b)
+
+    def region_model(self, region: str, revision: int | None = None) -> dict[str, Any] | None:
+        """The local error model of `region` (a frame of kind region, a name or a path) at
+        `revision` (default: the head); None if it has none then. FrameNotFoundError if no
+        such frame, DatabaseError if it is not a region."""
+        with self._read() as conn:
+            snap = self._load(conn, revision, [region])
+            rec = snap.frame(region)
+            if rec.kind != "region":
+                raise DatabaseError(f"{rec.name!r} is a {rec.kind} frame, not a region: only "
+                                    "regions carry a local error model")
+            entry = self._models(conn, snap.revision, rec.name).get(rec.name)
+        return None if entry is None else entry[1]
 
     def robot(self) -> RobotSpec:
         """The robot of the cell."""
@@ -305,38 +335,62 @@ class CellDatabase:
         )
 
     def history(self, frame: str | None = None) -> list[Revision]:
-        """Every revision, oldest first, or those that changed `frame` (with all their changes)."""
+        """Every revision, oldest first, or those that changed `frame` (its pose, or its
+        model if it is a region), each with all its changes and models."""
         where, params = "", {}
         with self._read() as conn:
             if frame is not None:
                 snap = self._load(conn, None, [frame])
                 params = {"fid": snap.frame_id(frame)}
-                where = "WHERE revision_id IN (SELECT revision_id FROM poses WHERE frame_id = :fid)"
+                where = ("WHERE revision_id IN (SELECT revision_id FROM poses WHERE frame_id = :fid "
+                         "UNION SELECT revision_id FROM region_models WHERE frame_id = :fid)")
             changes: dict[int, list[Change]] = {}
             for rev, name, *vals in conn.execute(ds.HISTORY.format(where=where), params):
                 old = None if vals[7] is None else se3.from_pq(vals[7:])
                 changes.setdefault(rev, []).append(Change(name, old, se3.from_pq(vals[:7])))
+            models: dict[int, list[ModelChange]] = {}
+            for rev, name, new, old in conn.execute(ds.MODEL_HISTORY.format(where=where), params):
+                models.setdefault(rev, []).append(ModelChange(
+                    name, None if old is None else ds.loads(old),
+                    None if new is None else ds.loads(new)))
             rows = conn.execute("SELECT id, time, source, reason, data FROM revisions ORDER BY id")
-            return [Revision(i, t, s, r, ds.loads(d), changes[i])
-                    for i, t, s, r, d in rows if i in changes]
+            return [Revision(i, t, s, r, ds.loads(d), changes.get(i, []), models.get(i, []))
+                    for i, t, s, r, d in rows if i in changes or i in models]
 
     # ---- writing -------------------------------------------------------
 
     def _insert_revision(self, conn: sqlite3.Connection, source: str, reason: str,
-                         data: str, poses: Mapping[int, tuple[float, ...]]) -> int:
+                         data: str, poses: Mapping[int, tuple[float, ...]],
+                         models: Mapping[int, str | None] | None = None) -> int:
         cur = conn.execute("INSERT INTO revisions(time, source, reason, data) VALUES (?, ?, ?, ?)",
                            (ds.now(), source, reason, data))
         rev = int(cur.lastrowid)
         for fid, pq in poses.items():  # one statement per frame
             conn.execute("INSERT INTO poses VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)", (fid, rev, *pq))
+        for fid, model in (models or {}).items():
+            conn.execute("INSERT INTO region_models VALUES (?, ?, ?)", (fid, rev, model))
         return rev
 
+    @staticmethod
+    def _model_json(region: str, model: Any) -> str | None:
+        """A region model as stored: a JSON object, or None (the region unmapped)."""
+        if model is None:
+            return None
+        if not isinstance(model, Mapping):
+            raise DatabaseError(f"the model of region {region!r} must be a mapping (or None to "
+                                f"unmap it), found {type(model).__name__}")
+        return ds.to_json(dict(model), f"the model of region {region!r}")
+
     def apply(self, changes: Mapping[str, np.ndarray], source: str, reason: str,
-              data: dict[str, Any] | None = None) -> int:
-        """One new revision setting several frames' poses T_parent_frame [m], all or nothing.
+              data: dict[str, Any] | None = None,
+              models: Mapping[str, Mapping[str, Any] | None] | None = None) -> int:
+        """One new revision setting several frames' poses T_parent_frame [m] and regions'
+        local error models, all or nothing.
 
         `source` is 'calibration', 'manual' or 'nominal'; `data` (JSON-safe, numpy
-        allowed) is kept with the revision. Returns the new revision.
+        allowed) is kept with the revision. `models` maps a region (a frame of kind
+        region) to its new model (a JSON-safe mapping; None removes it). At least one
+        frame or model must change. Returns the new revision.
         """
         if source not in ds.SOURCES or source == "rollback":
             raise DatabaseError(f"unknown revision source {source!r} "
@@ -345,11 +399,13 @@ class CellDatabase:
         if data is not None and not isinstance(data, Mapping):
             raise DatabaseError(f"revision data must be a mapping, found {type(data).__name__}")
         data_json = ds.to_json(dict(data or {}), "the revision's data")
-        if not changes:
-            raise DatabaseError("apply() needs at least one frame to change")
+        models = dict(models or {})
+        if not changes and not models:
+            raise DatabaseError("apply() needs at least one frame or region model to change")
         pqs = {name: se3.to_pq(ds.check_pose(name, T)) for name, T in changes.items()}
+        texts = {name: self._model_json(name, m) for name, m in models.items()}
         with self._write() as conn:
-            snap = self._load(conn, None, list(pqs))
+            snap = self._load(conn, None, [*pqs, *texts])
             poses: dict[int, tuple[float, ...]] = {}
             for name, pq in pqs.items():
                 if snap.frame(name).parent is None:
@@ -358,8 +414,19 @@ class CellDatabase:
                 if fid in poses:
                     raise DatabaseError(f"frame {snap.frame(name).name!r} is given twice")
                 poses[fid] = pq
-            rev = self._insert_revision(conn, source, reason, data_json, poses)
-        log.info("revision %d (%s): %d frame(s): %s", rev, source, len(poses), reason)
+            rows: dict[int, str | None] = {}
+            for name, text in texts.items():
+                rec = snap.frame(name)
+                if rec.kind != "region":
+                    raise DatabaseError(f"{rec.name!r} is a {rec.kind} frame, not a region: only "
+                                        "regions carry a local error model")
+                fid = snap.frame_id(name)
+                if fid in rows:
+                    raise DatabaseError(f"the model of region {rec.name!r} is given twice")
+                rows[fid] = text
+            rev = self._insert_revision(conn, source, reason, data_json, poses, rows)
+        log.info("revision %d (%s): %d frame(s), %d region model(s): %s", rev, source, len(poses),
+                 len(rows), reason)
         return rev
 
     def set_frame(self, name: str, T: np.ndarray, reason: str) -> int:
@@ -367,9 +434,10 @@ class CellDatabase:
         return self.apply({name: T}, "manual", reason)
 
     def rollback(self, revision: int, reason: str) -> int:
-        """A new revision (source 'rollback') giving every frame its pose at `revision` again.
+        """A new revision (source 'rollback') giving every frame its pose and every region
+        its model (or none) at `revision` again.
 
-        Only frames whose pose differs are written. DatabaseError if nothing
+        Only frames and models that differ are written. DatabaseError if nothing
         differs (e.g. `revision` is the head): no empty revision is made.
         """
         ds.check_reason(reason)
@@ -380,12 +448,19 @@ class CellDatabase:
             now = {row[0]: tuple(row[6:]) for row in conn.execute(query, {"rev": head})}
             then = {row[0]: tuple(row[6:]) for row in conn.execute(query, {"rev": rev})}
             poses = {fid: pq for fid, pq in then.items() if now[fid] != pq}
-            if not poses:
+            mq = ds.MODELS_AT_REVISION.format(where="")
+            ids = {name: fid for fid, name in conn.execute("SELECT id, name FROM frames")}
+            m_now = {ids[n]: m for n, _, m in conn.execute(mq, {"rev": head})}
+            m_then = {ids[n]: m for n, _, m in conn.execute(mq, {"rev": rev})}
+            models = {fid: m_then.get(fid) for fid in m_now.keys() | m_then.keys()
+                      if m_now.get(fid) != m_then.get(fid)}
+            if not poses and not models:
                 raise DatabaseError(
                     f"already at revision {rev}: nothing to roll back" if rev == head else
                     f"already at revision {rev}'s poses: the head {head} has them all"
                 )
             data = ds.dumps({"to_revision": rev, "from_revision": head})
-            new = self._insert_revision(conn, "rollback", reason, data, poses)
-        log.info("revision %d: rolled back to %d (%d frame(s)): %s", new, rev, len(poses), reason)
+            new = self._insert_revision(conn, "rollback", reason, data, poses, models)
+        log.info("revision %d: rolled back to %d (%d frame(s), %d model(s)): %s", new, rev,
+                 len(poses), len(models), reason)
         return new

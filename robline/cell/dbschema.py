@@ -2,9 +2,15 @@
 
 One file per cell. `meta` holds the cell-level values (name, robot, simulation),
 `frames` the frame tree (structure only), `poses` every value a frame ever had,
-one row per (frame, revision), and `revisions` who changed what and why. Poses
-and revisions are append-only, enforced by triggers, so history cannot be lost
-by a stray UPDATE. Poses are stored as (x, y, z [m], qx, qy, qz, qw).
+one row per (frame, revision), `region_models` every local error model a region
+(a frame of kind region) ever had, one row per (region, revision), its JSON
+object or NULL (the region unmapped from that revision on), and `revisions` who
+changed what and why. Poses, models and revisions are append-only, enforced by
+triggers, so history cannot be lost by a stray UPDATE. Poses are stored as
+(x, y, z [m], qx, qy, qz, qw).
+
+Schema versions: 1 had no `region_models`; `migrate` adds it (additive: every
+revision and pose of a version-1 file is kept).
 """
 
 from __future__ import annotations
@@ -35,7 +41,7 @@ from robline.cell.spec import (
 from robline.errors import DatabaseError, FrameNotFoundError
 from robline.geometry import se3
 
-SCHEMA_VERSION = 1  #: stored in PRAGMA user_version and meta.schema_version
+SCHEMA_VERSION = 2  #: stored in PRAGMA user_version and meta.schema_version
 APPLICATION_ID = 0x52424C4E  #: PRAGMA application_id of a robline cell database ("RBLN")
 ROOT_KIND = "root"  #: kind of the two root frames, world and flange
 
@@ -101,6 +107,50 @@ CREATE TRIGGER frames_no_delete BEFORE DELETE ON frames
 BEGIN SELECT RAISE(ABORT, 'frames cannot be deleted: their history refers to them'); END;
 CREATE TRIGGER frames_fixed_structure BEFORE UPDATE OF id, name, parent_id, kind ON frames
 BEGIN SELECT RAISE(ABORT, 'a frame''s name, parent and kind cannot change'); END;
+"""
+
+#: schema version 2: the local error model of each region, revisioned like poses
+MODELS_DDL = """
+CREATE TABLE region_models (
+    frame_id    INTEGER NOT NULL REFERENCES frames(id),
+    revision_id INTEGER NOT NULL REFERENCES revisions(id),
+    model       TEXT CHECK (model IS NULL OR (json_valid(model) AND json_type(model) = 'object')),
+    PRIMARY KEY (frame_id, revision_id)
+) WITHOUT ROWID;
+CREATE INDEX region_models_by_revision ON region_models(revision_id);
+CREATE TRIGGER region_models_append_only_update BEFORE UPDATE ON region_models
+BEGIN SELECT RAISE(ABORT, 'region models are append-only: add a new revision'); END;
+CREATE TRIGGER region_models_append_only_delete BEFORE DELETE ON region_models
+BEGIN SELECT RAISE(ABORT, 'region models are append-only: add a new revision'); END;
+CREATE TRIGGER region_models_only_in_newest_revision BEFORE INSERT ON region_models
+WHEN NEW.revision_id < (SELECT max(id) FROM revisions)
+BEGIN SELECT RAISE(ABORT, 'region models may only be added to the newest revision'); END;
+CREATE TRIGGER region_models_only_regions BEFORE INSERT ON region_models
+WHEN (SELECT kind FROM frames WHERE id = NEW.frame_id) IS NOT 'region'
+BEGIN SELECT RAISE(ABORT, 'a local error model belongs to a frame of kind region'); END;
+"""
+
+#: every region's model row at revision :rev (the newest row not after it; NULL: none)
+MODELS_AT_REVISION = """
+SELECT f.name, m.revision_id, m.model
+FROM frames AS f
+JOIN region_models AS m ON m.frame_id = f.id AND m.revision_id =
+    (SELECT max(n.revision_id) FROM region_models AS n
+     WHERE n.frame_id = f.id AND n.revision_id <= :rev)
+{where}
+ORDER BY f.id
+"""
+
+#: every model row with the model it replaced (NULL in a region's first row)
+MODEL_HISTORY = """
+SELECT revision_id, name, model, old
+FROM (
+    SELECT m.revision_id, m.frame_id, f.name, m.model, lag(m.model) OVER w AS old
+    FROM region_models AS m JOIN frames AS f ON f.id = m.frame_id
+    WINDOW w AS (PARTITION BY m.frame_id ORDER BY m.revision_id)
+)
+{where}
+ORDER BY revision_id, frame_id
 """
 
 #: the pose row of every frame at revision :rev (the newest row not after it)
@@ -289,7 +339,7 @@ def build(conn: sqlite3.Connection, spec: CellSpec, reason: str) -> None:
     """
     conn.execute("PRAGMA foreign_keys=ON")
     conn.execute("PRAGMA synchronous=OFF")
-    conn.executescript("BEGIN IMMEDIATE;\n" + DDL)
+    conn.executescript("BEGIN IMMEDIATE;\n" + DDL + MODELS_DDL)
     meta = {
         "schema_version": SCHEMA_VERSION,
         "name": spec.name,
@@ -321,3 +371,42 @@ def build(conn: sqlite3.Connection, spec: CellSpec, reason: str) -> None:
     conn.execute(f"PRAGMA application_id={APPLICATION_ID}")
     conn.execute(f"PRAGMA user_version={SCHEMA_VERSION}")
     conn.execute("COMMIT")
+
+
+def statements(script: str) -> list[str]:
+    """The SQL statements of a script, each complete (triggers keep their inner ';')."""
+    out, buf = [], ""
+    for line in script.splitlines(keepends=True):
+        buf += line
+        if sqlite3.complete_statement(buf):
+            out.append(buf.strip())
+            buf = ""
+    if buf.strip():
+        raise DatabaseError(f"incomplete SQL statement in the schema: {buf.strip()[:60]!r}")
+    return out
+
+
+def migrate(conn: sqlite3.Connection, path: str) -> None:
+    """Bring an older robline database up to SCHEMA_VERSION, in one write transaction.
+
+    Version 1 -> 2 adds `region_models` (nothing else changes). Another process may
+    migrate the same file at the same moment: the version is read again under the
+    write lock. DatabaseError if the file is read-only or the migration fails (the
+    file is then unchanged).
+    """
+    try:
+        conn.execute("BEGIN IMMEDIATE")
+        version = conn.execute("PRAGMA user_version").fetchone()[0]
+        if version == 1:
+            for statement in statements(MODELS_DDL):  # executescript would COMMIT first
+                conn.execute(statement)
+            conn.execute("UPDATE meta SET value = ? WHERE key = 'schema_version'",
+                         (dumps(SCHEMA_VERSION),))
+            conn.execute(f"PRAGMA user_version={SCHEMA_VERSION}")
+        conn.execute("COMMIT")
+    except sqlite3.Error as e:
+        if conn.in_transaction:
+            conn.execute("ROLLBACK")
+        raise DatabaseError(f"{path} has schema version 1 and could not be migrated to "
+                            f"version {SCHEMA_VERSION} (region models): {e}; open it once "
+                            "with write access") from e

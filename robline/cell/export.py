@@ -3,6 +3,10 @@
 Values are rounded to 1e-9 mm and 1e-10 deg, far below anything a cell can
 hold, so that export -> load -> export is a fixed point. Paths (URDF, meshes)
 are rewritten relative to the folder the file will be written to.
+
+A cell file has no place for what calibration measured beyond poses: the regions'
+local error models (`CellDatabase.region_model`) are not exported (they stay in
+the database, with their history); a cell built from an exported file is unmapped.
 """
 
 from __future__ import annotations

@@ -1,8 +1,9 @@
 """What the database hands out: frames at a revision, revisions, and consistent snapshots.
 
 A `Snapshot` is read in one transaction and then answers every question
-(a frame, a chain `T_a_b`, a pose in its root) from memory, so the answers
-always agree with each other, whatever a writer commits meanwhile.
+(a frame, a chain `T_a_b`, a pose in its root, a region's local error model)
+from memory, so the answers always agree with each other, whatever a writer
+commits meanwhile.
 """
 
 from __future__ import annotations
@@ -11,6 +12,8 @@ from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any
+
+import copy
 
 import numpy as np
 
@@ -41,8 +44,18 @@ class Change:
 
 
 @dataclass(frozen=True)
+class ModelChange:
+    """One region's local error model before and after a revision (None: no model)."""
+
+    region: str
+    old: dict[str, Any] | None
+    new: dict[str, Any] | None
+
+
+@dataclass(frozen=True)
 class Revision:
-    """One revision: `time` ISO-8601 UTC, `source` one of dbschema.SOURCES."""
+    """One revision: `time` ISO-8601 UTC, `source` one of dbschema.SOURCES; `changes`
+    the frames it moved, `models` the region models it set (either may be empty)."""
 
     id: int
     time: str
@@ -50,6 +63,7 @@ class Revision:
     reason: str
     data: dict[str, Any]
     changes: list[Change] = field(default_factory=list)
+    models: list[ModelChange] = field(default_factory=list)
 
 
 class Snapshot:
@@ -59,7 +73,7 @@ class Snapshot:
     `a_region` among its ancestors (each component an ancestor of the next).
     """
 
-    __slots__ = ("revision", "head", "_records", "_ids", "_hint_names", "_poses")
+    __slots__ = ("revision", "head", "_records", "_ids", "_hint_names", "_poses", "_models")
 
     def __init__(
         self,
@@ -68,6 +82,7 @@ class Snapshot:
         records: dict[str, FrameRecord],
         ids: dict[str, int] | None = None,
         hint_names: Callable[[], Iterable[str]] | None = None,
+        models: dict[str, tuple[int, dict[str, Any]]] | None = None,
     ) -> None:
         self.revision = revision  #: the revision this view shows
         self.head = head  #: the newest revision when it was read
@@ -75,6 +90,7 @@ class Snapshot:
         self._ids = ids or {}
         self._hint_names = hint_names or records.keys
         self._poses: dict[str, tuple[str, np.ndarray]] = {}
+        self._models = models or {}  # region -> (revision that set it, model)
 
     @property
     def frames(self) -> Mapping[str, FrameRecord]:
@@ -130,6 +146,22 @@ class Snapshot:
                 cached[1].flags.writeable = False
             self._poses[name] = cached
         return cached
+
+    @property
+    def mapped_regions(self) -> tuple[str, ...]:
+        """The regions that have a local error model in this view, in frame order."""
+        return tuple(self._models)
+
+    def region_model(self, region: str) -> dict[str, Any] | None:
+        """The local error model of `region` (a name or a path) in this view, a copy (None:
+        the region is not mapped); FrameNotFoundError if there is no such frame."""
+        entry = self._models.get(self.frame(region).name)
+        return None if entry is None else copy.deepcopy(entry[1])
+
+    def model_revision(self, region: str) -> int | None:
+        """The revision that set `region`'s model in this view (None: not mapped)."""
+        entry = self._models.get(self.frame(region).name)
+        return None if entry is None else entry[0]
 
     def frame_id(self, name: str) -> int:
         """The database id of a frame (internal: for writing its rows)."""

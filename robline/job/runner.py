@@ -23,7 +23,7 @@ from robline.cell.db import CellDatabase
 from robline.cell.spec import BASE, WORLD
 from robline.control.controller import Controller
 from robline.errors import RoblineError
-from robline.plan.motion import Action, Motion, PlanError, PlannedStep, PlanState
+from robline.plan.motion import Action, Compensation, Motion, PlanError, PlannedStep, PlanState
 from robline.plan.planner import Planner, _mark
 from robline.robot.cell_robot import CellRobot
 from robline.robot.collision import CollisionWorld
@@ -96,6 +96,8 @@ class StepRun:
     events: list[str] = field(default_factory=list)
     #: (revision written, stage, the correction's data) of each calibration the step ran
     calibrations: list[tuple[int, str, dict]] = field(default_factory=list)
+    #: the step's targets as planned at run time: pre-corrected by a local map, or not
+    targets: tuple[Compensation, ...] = ()
 
 
 @dataclass
@@ -281,7 +283,8 @@ class Job:
                 return RunResult(plan, runs, trajectories,
                                  f"step {index + 1} could not be planned at run time: {exc}")
             say(f"[{index + 1:>{len(str(n))}}/{n}] {sp.planned.label}")
-            run = StepRun(index, sp.planned.label, sp.planned.revision, sp.duration, 0.0)
+            run = StepRun(index, sp.planned.label, sp.planned.revision, sp.duration, 0.0,
+                          targets=sp.planned.targets)
             for t in sp.timed:
                 try:
                     stopped = self._execute(controller, t, run, trajectories, world)

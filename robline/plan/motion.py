@@ -22,12 +22,33 @@ class PlanError(RoblineError):
 
 
 @dataclass(frozen=True)
+class Compensation:
+    """How a target's goals were pre-corrected: `region` the mapped region whose local
+    error model was used (None: planned uncorrected, `note` says why), the model's
+    revision, and delta = (dx, dy, dtheta) [m, m, rad] of the map at the goal (the
+    command is the goal moved back by it, `robline.calibration.local_map`)."""
+
+    target: str
+    region: str | None
+    revision: int | None = None
+    delta: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    note: str = ""
+
+    @property
+    def corrected(self) -> bool:
+        return self.region is not None
+
+
+@dataclass(frozen=True)
 class Motion:
     """A robot motion: a joint move to `q_goal`, or a straight TCF line to `T_m_tcf_goal`.
 
     `speed` is a fraction of the joint limits (joint) or a TCF speed [m/s]
     (line). `held` is the part carried, `allow` the contacts expected during
     the motion (the cup on the part it picks, the part on its board).
+    `T_m_tcf_goal` is what is commanded; with a local map (`compensation`) it is
+    the pre-corrected pose, and `T_m_tcf_target` the pose the database wants the
+    true TCF at (None: the same as the command).
     """
 
     kind: str  # "joint" | "line"
@@ -40,6 +61,8 @@ class Motion:
     configuration: Configuration | None = None
     held: str | None = None
     allow: frozenset[frozenset[str]] = frozenset()
+    T_m_tcf_target: np.ndarray | None = None
+    compensation: Compensation | None = None
 
 
 @dataclass(frozen=True)
@@ -76,10 +99,13 @@ class PlanState:
     home: np.ndarray
     held: dict[str, Held] = field(default_factory=dict)  # tool -> what it holds
     placed: dict[str, np.ndarray] = field(default_factory=dict)  # part -> T_base_part (as planned)
+    #: the TRUE flange pose the last motion means to reach [m] (a pre-corrected command's
+    #: goal, not its nominal FK); None: the nominal FK of `q`
+    T_m_e: np.ndarray | None = None
 
     def copy(self) -> "PlanState":
         return PlanState(self.q.copy(), self.tool, self.joint_scale, self.line_speed,
-                         self.home, dict(self.held), dict(self.placed))
+                         self.home, dict(self.held), dict(self.placed), self.T_m_e)
 
 
 @dataclass(frozen=True)
@@ -91,3 +117,5 @@ class PlannedStep:
     label: str
     items: tuple[Motion | Action, ...]
     revision: int
+    #: one entry per target the step goes to: pre-corrected by a region's map, or not
+    targets: tuple[Compensation, ...] = ()

@@ -5,6 +5,9 @@ the frames from the database at that moment, so a correction applied by an
 earlier step is used. It checks names, reachability within joint limits
 (approach and retract points included) and what is held; timing, straight-
 line tracking and collisions are checked when the motions are timed.
+Every goal of a target in a mapped region is pre-corrected with that region's
+local error model of the same revision (`robline.plan.compensation`); each
+planned step lists its targets, corrected or not and why (`PlannedStep.targets`).
 """
 
 from __future__ import annotations
@@ -15,10 +18,12 @@ import numpy as np
 
 from robline.errors import DatabaseError, IKError, SourceMark, TaskFileError
 from robline.geometry import inv, pose_error
-from robline.plan.motion import Action, Held, Motion, PlanError, PlannedStep, PlanState
+from robline.plan.compensation import Compensator
+from robline.plan.motion import (Action, Compensation, Held, Motion, PlanError, PlannedStep,
+                                 PlanState)
 from robline.plan.targets import lift, tcf_on_target
 from robline.robot.cell_robot import CellRobot
-from robline.robot.ik import Configuration
+from robline.robot.ik import Configuration, IKSolution
 from robline.task import steps as st
 from robline.cell.snapshot import Snapshot
 from robline.cell.spec import BASE, FLANGE
@@ -70,6 +75,8 @@ class Planner:
         self.cr = robot
         self.db = robot.db
         self._snap: Snapshot | None = None
+        self._comp = Compensator()
+        self._targets: list[Compensation] = []
 
     # -- state ------------------------------------------------------------------------------
     def initial_state(self, script: st.TaskScript, q0: np.ndarray) -> PlanState:
@@ -116,11 +123,15 @@ class Planner:
         return self._snap.resolve(FLANGE, tool)
 
     def _ik(self, T_m_tcf: np.ndarray, tool: str, seed: np.ndarray, mark: SourceMark,
-            what: str, configuration: Configuration | None = None) -> np.ndarray:
+            what: str, configuration: Configuration | None = None) -> IKSolution:
         try:
-            return self.cr.solver.solve_tcf(T_m_tcf, self._tcf(tool), seed, configuration).q
+            return self.cr.solver.solve_tcf(T_m_tcf, self._tcf(tool), seed, configuration)
         except IKError as exc:
             raise PlanError(f"{what}: {exc}", mark) from None
+
+    def _flange(self, s: PlanState) -> np.ndarray:
+        """The TRUE flange pose the plan means the robot to be at now (`PlanState.T_m_e`)."""
+        return self.cr.robot.fk(s.q) if s.T_m_e is None else s.T_m_e
 
     # -- steps ------------------------------------------------------------------------------
     def plan_step(self, index: int, step: st.Step, state: PlanState) -> tuple[PlannedStep, PlanState]:
@@ -128,6 +139,8 @@ class Planner:
         # one consistent view for the whole step, read again whenever the database has changed
         if self._snap is None or self._snap.revision != self.db.head():
             self._snap = self.db.snapshot()
+        self._comp.update(self._snap)
+        self._targets = []
         revision = self._snap.revision
         s = state.copy()
         items: list[Motion | Action] = []
@@ -151,27 +164,54 @@ class Planner:
             items.append(self._vacuum(step, s))
         elif isinstance(step, st.Calibrate):
             items.append(Action("calibrate", label, stage=step.stage, options=dict(step.options)))
+            s.T_m_e = None  # the stage's own moves end where the runner reads the joints
         else:  # pragma: no cover - the parser makes only the kinds above
             raise PlanError(f"unknown step {type(step).__name__}", step.mark)
-        return PlannedStep(index, step, label, tuple(items), revision), s
+        first: dict[str, Compensation] = {}
+        for c in self._targets:  # the first goal of each target stands for it
+            first.setdefault(c.target, c)
+        targets = tuple(first.values())
+        return PlannedStep(index, step, label, tuple(items), revision, targets), s
 
     def _motion(self, kind: str, label: str, tool: str, T_m_tcf: np.ndarray, s: PlanState,
                 mark: SourceMark, speed: float | None, configuration: Configuration | None = None,
-                allow: frozenset[frozenset[str]] = frozenset()) -> Motion:
-        q = self._ik(T_m_tcf, tool, s.q, mark, label, configuration)
+                allow: frozenset[frozenset[str]] = frozenset(),
+                target: tuple[str, np.ndarray] | None = None) -> Motion:
+        """A motion whose TRUE TCF goal is `T_m_tcf`; a goal of `target` (its name and pose
+        in m) in a mapped region is commanded pre-corrected."""
+        sol = self._ik(T_m_tcf, tool, s.q, mark, label, configuration)
+        T_e_tcf = self._tcf(tool)
+        T_cmd, q, comp = T_m_tcf, sol.q, None
+        if target is not None:
+            seed, solver = s.q, self.cr.solver
+
+            def solve(T: np.ndarray, conf: Configuration) -> np.ndarray:
+                try:
+                    return solver.solve_tcf(T, T_e_tcf, seed, conf).q
+                except IKError as exc:
+                    raise PlanError(f"{label} (pre-corrected): {exc}", mark) from None
+
+            T_cmd, q, comp = self._comp.goal(target[0], target[1], T_m_tcf, T_e_tcf, tool, sol.q,
+                                             sol.configuration, solve)
+            self._targets.append(comp)
+        corrected = comp is not None and comp.corrected
         held = s.held.get(tool)
-        m = Motion(kind, label, tool, q, T_m_tcf, self._tcf(tool),
+        m = Motion(kind, label, tool, q, T_cmd, T_e_tcf,
                    speed if speed is not None else (s.joint_scale if kind == "joint" else s.line_speed),
-                   configuration, held.part if held else None, allow)
+                   configuration, held.part if held else None, allow,
+                   T_m_tcf if corrected else None, comp)
         s.q = q
+        s.T_m_e = T_m_tcf @ inv(T_e_tcf) if corrected else None
         return m
 
     def _move(self, step: st.Move, s: PlanState) -> Motion:
         tool = self._check_tool(step.tool or s.tool, _mark(step, "tool"))
-        T = tcf_on_target(self._frame(step.target, _mark(step, "to")), step.offset, step.tool_offset)
+        T_m_target = self._frame(step.target, _mark(step, "to"))
+        T = tcf_on_target(T_m_target, step.offset, step.tool_offset)
         conf = Configuration(**step.configuration) if step.configuration else None
         return self._motion(step.kind, describe(step), tool, T, s, _mark(step, "to"), step.speed,
-                            conf, self._expected_contacts(step, tool, s))
+                            conf, self._expected_contacts(step, tool, s),
+                            (self._snap.frame(step.target).name, T_m_target))
 
     def _expected_contacts(self, step: st.Move, tool: str, s: PlanState
                            ) -> frozenset[frozenset[str]]:
@@ -212,6 +252,7 @@ class Planner:
                    step.speed if step.speed is not None else s.joint_scale, None,
                    held.part if held else None)
         s.q = q
+        s.T_m_e = None
         return m
 
     def _grip_target(self, step: st.Pick | st.Place) -> tuple[str, np.ndarray]:
@@ -253,7 +294,7 @@ class Planner:
         """Suction by hand: on picks the part whose grip target the cup is on, off releases
         what is held where it is."""
         tool = self._check_tool(step.tool or s.tool, _mark(step, "tool"), "vacuum")
-        T_m_e = self.cr.robot.fk(s.q)
+        T_m_e = self._flange(s)
         label = describe(step)
         if not step.on:
             held = s.held.pop(tool, None)
@@ -293,37 +334,39 @@ class Planner:
                             f"{step.part}", step.mark)
         if any(h.part == step.part for h in s.held.values()):
             raise PlanError(f"{step.part} is already held", _mark(step, "part"))
-        _, T_part_grip = self._grip_target(step)
+        grip, T_part_grip = self._grip_target(step)
         T_m_part = s.placed.get(step.part)
         if T_m_part is None:
             T_m_part = self._frame(step.part, _mark(step, "part"))
         T_grip = tcf_on_target(T_m_part @ T_part_grip)
         support = self._support(step.part)
 
-        def hold() -> None:  # the part is on the cup from here on
-            T_m_e = self.cr.robot.fk(s.q)
-            s.held[tool] = Held(step.part, tool, inv(T_m_e) @ T_m_part, support)
+        def hold() -> None:  # the part is on the cup from here on (where the TRUE cup is)
+            s.held[tool] = Held(step.part, tool, inv(self._flange(s)) @ T_m_part, support)
 
         return self._touch(step, "vacuum_on", tool, T_grip, s, _mark(step, "part"),
-                           self._contact(tool, step.part, support), hold)
+                           self._contact(tool, step.part, support), hold,
+                           (grip, T_m_part @ T_part_grip))
 
     def _touch(self, step: st.Pick | st.Place, vacuum: str, tool: str, T_goal: np.ndarray,
                s: PlanState, mark: SourceMark, allow: frozenset[frozenset[str]],
-               at_contact: Callable[[], None]) -> list[Motion | Action]:
+               at_contact: Callable[[], None], target: tuple[str, np.ndarray]
+               ) -> list[Motion | Action]:
         """Joint move above `T_goal` by the approach, line down, vacuum, dwell, line up by the
-        retract; `at_contact()` updates what is held when the vacuum switches."""
+        retract; `at_contact()` updates what is held when the vacuum switches. Every goal
+        is one of `target` (name, pose in m): pre-corrected if it lies in a mapped region."""
         label = describe(step)
         items: list[Motion | Action] = [
             self._motion("joint", f"{label}: to approach", tool, lift(T_goal, step.approach), s,
-                         mark, None),
+                         mark, None, target=target),
             self._motion("line", f"{label}: approach", tool, T_goal, s, mark, step.speed,
-                         allow=allow),
+                         allow=allow, target=target),
             Action(vacuum, f"{label}: {vacuum.replace('_', ' ')}", tool=tool, part=step.part),
             Action("wait", f"{label}: dwell", seconds=step.dwell),
         ]
         at_contact()
         items.append(self._motion("line", f"{label}: retract", tool, lift(T_goal, step.retract), s,
-                                  mark, step.speed, allow=allow))
+                                  mark, step.speed, allow=allow, target=target))
         return items
 
     def _place(self, step: st.Place, s: PlanState) -> list[Motion | Action]:
@@ -337,10 +380,11 @@ class Planner:
         T_part_tcf = inv(held.T_e_part) @ self._tcf(tool)
         T_goal = T_m_at @ T_part_tcf
 
-        def release() -> None:  # the part stays where the cup set it down
+        def release() -> None:  # the part stays where the (TRUE) cup set it down
             del s.held[tool]
-            s.placed[step.part] = self.cr.robot.fk(s.q) @ held.T_e_part
+            s.placed[step.part] = self._flange(s) @ held.T_e_part
 
         return self._touch(step, "vacuum_off", tool, T_goal, s, _mark(step, "at"),
-                           self._contact(tool, step.part, self._support(step.at)), release)
+                           self._contact(tool, step.part, self._support(step.at)), release,
+                           (self._snap.frame(step.at).name, T_m_at))
 

@@ -10,11 +10,11 @@ from robline.cell.spec import CellSpec
 from robline.sim.cell import VirtualCell
 from robline.sim.schema import SimulationConfigError
 from robline.sim.score import (Placement, PoseError, flange_now, placement_report, robot_error,
-                               tcf_error)
+                               tcf_error, tcf_on_frame_error)
 from robline.sim.truth import parse_config
 
 __all__ = ["Placement", "PoseError", "SimulationConfigError", "VirtualCell", "check_simulation",
-           "flange_now", "placement_report", "robot_error", "tcf_error"]
+           "flange_now", "placement_report", "robot_error", "tcf_error", "tcf_on_frame_error"]
 
 
 def check_simulation(spec: CellSpec) -> None:

@@ -108,3 +108,17 @@ def tcf_error(cell: VirtualCell, q: np.ndarray, tool: str) -> PoseError:
                                  hint="tools: " + ", ".join(cell.spec.tools))
     nominal_tcf = tree_poses(cell.spec)[tool]
     return _compare(truth.robot.fk(q) @ truth.T_e_tcf(tool), truth.nominal.fk(q) @ nominal_tcf)
+
+
+def tcf_on_frame_error(cell: VirtualCell, tool: str, frame: str,
+                       T_frame_goal: np.ndarray | None = None) -> tuple[float, float, float]:
+    """Where the tool's TRUE TCF is now (true flange with its noise, true TCF) against where
+    it should be: on the TRUE `frame` (Z down onto it, X along its X, turned by
+    `T_frame_goal`, default none): (dx, dy) [m] of the TCF origin from the goal's, in the
+    goal's axes, and the yaw about the goal's Z (its Z points down into the frame) [rad]."""
+    truth = cell._truth
+    T_w_tcf = truth.T_w_m @ cell._T_m_e @ truth.T_e_tcf(tool)
+    T_goal = truth.T_w(frame) @ (np.eye(4) if T_frame_goal is None else T_frame_goal)
+    T_goal = T_goal @ np.diag([1.0, -1.0, -1.0, 1.0])  # Rx(pi): the tool faces the frame
+    d = inv(T_goal) @ T_w_tcf
+    return float(d[0, 3]), float(d[1, 3]), math.atan2(float(d[1, 0]), float(d[0, 0]))

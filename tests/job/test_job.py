@@ -94,7 +94,7 @@ def test_a_correction_between_two_steps_moves_the_second(db, task, shift_stage) 
 
 
 def test_calibrate_not_available_yet_is_a_located_error(db, task) -> None:
-    plan = Job(task("  - calibrate: {stage: local_map, region: p_region}\n"), db).plan(
+    plan = Job(task("  - calibrate: {stage: touch_off, frame: p_ref}\n"), db).plan(
         np.zeros(4) + [0, 1.5, -0.1, 0])
     assert len(plan.errors) == 1 and "not available yet" in plan.errors[0].message
     assert plan.errors[0].mark.line == 6

@@ -66,7 +66,7 @@ def test_robline_calibrate_prints_the_table_and_writes_the_database(tmp_path, ca
     assert "rev 2: camera_tcf camera: 14 configurations, 3 repeats" in capsys.readouterr().out
     assert main(["calibrate", "camera_tcf", "--db", str(path), "-o", "nope=1"]) == 2
     assert "unknown option 'nope'" in capsys.readouterr().err
-    assert main(["calibrate", "local_map", "--db", str(path)]) == 2
+    assert main(["calibrate", "touch_off", "--db", str(path)]) == 2
     assert "not available yet" in capsys.readouterr().err
 
 
@@ -85,3 +85,26 @@ def test_a_stop_during_a_stage_is_reported_as_a_stop(db, task) -> None:
     result = job.run(cell)
     assert not result.ok and "stopped (test stop) at step 2" in result.stopped
     assert db.head() == 1
+
+
+MAP_STEPS = ("  - home\n"
+             "  - calibrate: tcf_z\n"
+             "  - calibrate: {stage: camera_tcf, repeats: 2, extra: 6}\n"
+             "  - calibrate: {stage: local_map, region: a_region, holdout: [a6]}\n"
+             "  - movej: {to: a6, tool: camera}\n")
+
+
+def test_a_local_map_made_in_a_job_corrects_the_later_steps(db, task) -> None:
+    from robline.sim import tcf_on_frame_error
+
+    job = Job(task(MAP_STEPS), db)
+    (checked,) = job.plan(start_joints(job)).steps[-1].planned.targets
+    assert not checked.corrected and checked.note == "in a_region (not mapped)"
+    cell = cell_at_start(db, job)
+    result = job.run(cell)
+    assert result.ok, result.stopped
+    rev, stage, data = result.steps[3].calibrations[0]
+    assert stage == "local_map" and db.region_model("a_region", rev) is not None
+    assert result.steps[-1].revision == rev == db.head()  # planned with the new model
+    dx, dy, _ = tcf_on_frame_error(cell, "camera", "a6")
+    assert np.hypot(dx, dy) < 0.045e-3  # a held-out feature: the robot alone is ~1 mm off

@@ -1,0 +1,314 @@
+"""`local_map`: map the robot's local inaccuracy over a region with the camera and store a
+local error model for it (the paper's local calibration, its refs. 6-8).
+
+The stage plans from the live database: for each mapping feature of the region (default:
+every feature frame inside the region's footprint, 0 <= x <= size_x, 0 <= y <= size_y in
+the region frame, that is not on a part: a part's fiducials move with it), the camera's TCF is commanded over the feature where the database has
+it, once per camera yaw in `turns` (default 0, -60, -120 deg about the feature's Z: more than
+one yaw per feature tells the flange's turn from its shift, `robline.calibration.local_map`),
+`repeats` sweeps (each look a fresh move, so the robot's repeatability averages). Every look
+uses one arm branch (`branch`, e.g. {elbow: right}; default: the one nearest the robot's
+joints now): a map holds for the branch it was made in, and the planner uses it only
+there. A (feature, yaw) the arm cannot reach is skipped (listed in
+the correction); a feature with no reachable yaw, too few features, or a set that no model
+can be fitted to is refused before any motion, and every move is collision-checked first.
+
+The camera finds each dot within `search` of the image centre (v, [m] in its vision frame:
+a part's fiducial nearer the view's edge does not count); `map_result` fits the candidate
+models to the features not held out (`holdout`), picks one by leave-one-feature-out, scores
+it on the held-out features, gates it and returns the correction: no frame moves; the
+region's model (JSON, `LocalMap.to_json` plus the branch, the flange domain mapped and the
+statistics) is written with its revision. Units [m], [rad].
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from robline.calibration.local_fit import CANDIDATES, Readings, score
+from robline.calibration.map_result import DEFAULT_GATES, map_correction
+from robline.calibration.moves import APPROACH, SPEED_SCALE, Mover, check_chain
+from robline.calibration.options import Gates, StageOptions
+from robline.calibration.stage import CalibrationError, CalibrationStage, Correction, StageContext
+from robline.errors import RoblineError
+from robline.geometry import se3
+from robline.geometry.units import UnitError, to_si
+from robline.plan.targets import in_footprint, lift, tcf_on_target
+from robline.robot.ik import Configuration
+from robline.sensors.camera import CameraError, CameraModel, find_dot_near
+
+STAGE = "local_map"
+OPTIONS = ("region", "features", "camera", "turns", "repeats", "holdout", "models", "lever",
+           "branch", "search", "speed", "max_std", "max_change", "max_residual")
+DEFAULT_TURNS = (0.0, math.radians(-60.0), math.radians(-120.0))
+DEFAULT_REPEATS = 3
+SEARCH = 5e-3  #: the dot is looked for this far around the image centre [m]
+
+
+@dataclass(frozen=True)
+class Look:
+    """One planned look: the feature, the camera yaw [rad], the sweep (0-based), the joints
+    [rad | m] and the camera TCF commanded [m]."""
+
+    feature: str
+    turn: float
+    repeat: int
+    q: np.ndarray
+    T_m_v: np.ndarray
+
+
+@dataclass(frozen=True)
+class MapSetup:
+    """Everything the run needs, planned before the first motion."""
+
+    region: str
+    camera: str
+    search_px: int
+    features: list[str]
+    holdout: list[str]
+    turns: list[float]
+    repeats: int
+    candidates: list[str]
+    lever: bool  # fit the camera's lever correction (local_map docstring)
+    gates: Gates
+    speed: float
+    configuration: Configuration
+    T_e_v: np.ndarray  # the camera's TCF as the database has it
+    model: CameraModel
+    p_m: dict[str, np.ndarray]  # each feature's position in m [m] (the database's)
+    q_approach: np.ndarray
+    looks: list[Look]
+    q_retract: np.ndarray
+    skipped: list[tuple[str, float, str]]  # (feature, turn, why) not reachable
+
+
+def _names(opts: StageOptions, key: str, default: list[str]) -> list[str]:
+    v = opts.raw.get(key, default)
+    if not isinstance(v, list) or not all(isinstance(n, str) and n for n in v):
+        raise CalibrationError(f"{STAGE}: option {key!r} must be a list of names, found {v!r}")
+    if len(set(v)) != len(v):
+        raise CalibrationError(f"{STAGE}: option {key!r} names a feature twice: {v}")
+    return list(v)
+
+
+def _turns(opts: StageOptions) -> list[float]:
+    raw = opts.raw.get("turns")
+    if raw is None:
+        return list(DEFAULT_TURNS)
+    if not isinstance(raw, list) or not raw:
+        raise CalibrationError(f"{STAGE}: option 'turns' must be a list of camera yaws (deg), "
+                               f"found {raw!r}")
+    try:
+        turns = [to_si(t, "angle") for t in raw]
+    except UnitError as exc:
+        raise CalibrationError(f"{STAGE}: option 'turns': {exc}") from None
+    if any(abs(t) > 2 * math.pi for t in turns):
+        raise CalibrationError(f"{STAGE}: option 'turns': each yaw lies in [-360, 360] deg, "
+                               f"found {raw!r}")
+    return turns
+
+
+def _choose(opts: StageOptions, context: StageContext) -> tuple[str, list[str], str]:
+    frames = context.db.frames()
+    regions = [n for n, f in frames.items() if f.kind == "region"]
+    region = opts.name("region", None)
+    if region is None or region not in frames or frames[region].kind != "region":
+        raise CalibrationError(f"{STAGE}: name the region to map with `region:` (regions: "
+                               f"{', '.join(regions) or 'none'})" +
+                               (f"; {region!r} is not one" if region is not None else ""))
+    size = frames[region].attrs.get("size")
+    if size is None or len(size) < 2:
+        raise CalibrationError(f"{STAGE}: region {region!r} has no `size` (its footprint "
+                               "[x, y] from its origin): give it one in the cell file")
+    robot = context.robot
+    T_r_m = se3.inv(robot.T_m_frame(region))
+
+    def offside(n: str) -> bool:
+        return not in_footprint(T_r_m @ robot.T_m_frame(n), (float(size[0]), float(size[1])))
+
+    def on_part(n: str) -> str | None:
+        up = frames[n].parent
+        while up is not None and up in frames:
+            if frames[up].kind == "part":
+                return up
+            up = frames[up].parent
+        return None
+
+    default = [n for n, f in frames.items()
+               if f.kind == "feature" and not offside(n) and on_part(n) is None]
+    features = _names(opts, "features", default)
+    for f in features:
+        if f not in frames or frames[f].kind != "feature":
+            raise CalibrationError(f"{STAGE}: {f!r} is not a feature frame of the cell")
+        if on_part(f) is not None:
+            raise CalibrationError(f"{STAGE}: feature {f!r} is on part {on_part(f)!r} and moves "
+                                   "with it: map with features fixed on the board")
+        if offside(f):
+            p = (T_r_m @ robot.T_m_frame(f))[:2, 3] * 1e3
+            raise CalibrationError(f"{STAGE}: feature {f!r} lies outside the footprint of "
+                                   f"{region!r} (at {p[0]:.1f}, {p[1]:.1f} mm in it; size "
+                                   f"{size[0] * 1e3:g} x {size[1] * 1e3:g} mm)")
+    tools = robot.tools
+    cams = [n for n, t in tools.items() if t.kind == "camera"]
+    cam = opts.name("camera", cams[0] if len(cams) == 1 else None)
+    if cam is None or cam not in cams:
+        raise CalibrationError(f"{STAGE}: name the camera with `camera:` (cameras: "
+                               f"{', '.join(cams) or 'none'})")
+    return region, features, cam
+
+
+def _ik(robot: Any, T: np.ndarray, tool: str, seed: np.ndarray,
+        configuration: Configuration | None, what: str = "") -> tuple[np.ndarray, Configuration]:
+    """Joints [rad | m] and branch putting `tool` at `T` (on `configuration` if given);
+    with `what`, an unreachable pose is a CalibrationError naming it."""
+    try:
+        sol = robot.ik_tcf(T, tool, seed, configuration)
+    except RoblineError as exc:
+        if not what:
+            raise
+        raise CalibrationError(f"{STAGE}: {what} cannot be reached: {exc}") from None
+    return np.asarray(sol.q, dtype=float), sol.configuration
+
+
+def plan_map(options: dict[str, Any], context: StageContext) -> MapSetup:
+    """Check the options and plan every look (no motion); refuse what cannot work."""
+    opts = StageOptions(STAGE, options, OPTIONS)
+    region, features, cam = _choose(opts, context)
+    if not features:
+        raise CalibrationError(f"{STAGE}: region {region!r} has no mapping features (frames of "
+                               "kind feature in its footprint, not on a part)")
+    holdout = _names(opts, "holdout", [])
+    unknown = [f for f in holdout if f not in features]
+    if unknown:
+        raise CalibrationError(f"{STAGE}: held-out features {unknown} are not among the "
+                               f"mapping features {features}")
+    turns = _turns(opts)
+    repeats = opts.integer("repeats", DEFAULT_REPEATS, 1, 100)
+    candidates = _names(opts, "models", list(CANDIDATES))
+    bad = [c for c in candidates if c not in CANDIDATES]
+    if bad:
+        raise CalibrationError(f"{STAGE}: unknown models {bad}; models: {', '.join(CANDIDATES)}")
+    lever = opts.boolean("lever", True)
+    branch = opts.raw.get("branch")
+    try:
+        conf: Configuration | None = None if branch is None else Configuration(**branch)
+    except TypeError:
+        raise CalibrationError(f"{STAGE}: option 'branch' must be a mapping of shoulder, "
+                               f"elbow, wrist (e.g. {{elbow: right}}), found {branch!r}") from None
+    speed = opts.percent("speed", SPEED_SCALE)
+    gates = opts.gates(DEFAULT_GATES)
+    search = opts.quantity("search", SEARCH, "length", 0.5e-3, 0.02)
+    robot = context.robot
+    T_e_v = robot.T_e_tcf(cam)
+    cam_model = CameraModel.from_tool(robot.tools[cam].params)
+    p_m = {f: robot.T_m_frame(f)[:3, 3] for f in features}
+    q = np.asarray(context.q, dtype=float)
+    per_feature: dict[str, list[tuple[float, np.ndarray, np.ndarray]]] = {}
+    skipped: list[tuple[str, float, str]] = []
+    for f in features:
+        got = []
+        for t in turns:
+            T_v = tcf_on_target(robot.T_m_frame(f) @ se3.pose(se3.rot_z(t), (0.0, 0.0, 0.0)))
+            try:
+                qf, c = _ik(robot, T_v, cam, q, conf)
+            except RoblineError as exc:
+                skipped.append((f, t, str(exc)))
+                continue
+            q, conf = qf, conf or c
+            got.append((t, qf, T_v))
+        if not got:
+            raise CalibrationError(f"{STAGE}: the camera cannot look at feature {f!r} at any "
+                                   f"yaw of {[round(math.degrees(t), 3) for t in turns]} deg "
+                                   f"({skipped[-1][2]}): drop it or change `turns`")
+        per_feature[f] = got
+    assert conf is not None  # every feature has a look
+    fit_names = [f for f in features if f not in holdout]
+    if len(fit_names) < 3:
+        raise CalibrationError(f"{STAGE}: {len(fit_names)} features to fit (after holding out "
+                               f"{len(holdout)}); a map needs at least 3: add features")
+    looks: list[Look] = []
+    for r in range(repeats):
+        order = features if r % 2 == 0 else features[::-1]
+        for k, f in enumerate(order):
+            seq = per_feature[f] if k % 2 == 0 else per_feature[f][::-1]  # less wrist travel
+            looks += [Look(f, t, r, qf, T_v) for t, qf, T_v in seq]
+    first, last = looks[0], looks[-1]
+    q_approach = _ik(robot, lift(first.T_m_v, APPROACH), cam, context.q, conf,
+                     f"the approach above {first.feature!r}")[0]
+    q_retract = _ik(robot, lift(last.T_m_v, APPROACH), cam, last.q, conf, "the retract")[0]
+    setup = MapSetup(region, cam, int(round(search / cam_model.pixel_size_xy[0])), features,
+                     holdout, turns, repeats, candidates, lever, gates, speed, conf, T_e_v,
+                     cam_model, p_m, q_approach, looks, q_retract, skipped)
+    _check_design(setup, robot)
+    return setup
+
+
+def _check_design(s: MapSetup, robot: Any) -> None:
+    """Refuse a set of looks from which no candidate model can be scored (the design only
+    depends on where the flange goes, so this is known before any motion)."""
+    fit = [k for k in s.looks if k.feature not in s.holdout]
+    T = [robot.robot.fk(k.q) for k in fit]
+    d = Readings.of(T, [(0.0, 0.0)] * len(fit), [s.p_m[k.feature] for k in fit], s.T_e_v,
+                    [k.feature for k in fit], [k.q for k in fit])
+    scores = [score(d, c, s.lever) for c in s.candidates]
+    if all(sc.mse is None for sc in scores):
+        why = "; ".join(f"{sc.model}: {sc.why}" for sc in scores)
+        raise CalibrationError(f"{STAGE}: the planned looks at {len(set(d.feature))} features "
+                               f"of {s.region!r} cannot determine any model ({why})")
+
+
+def _chain(s: MapSetup) -> list[tuple[np.ndarray, str]]:
+    out = [(s.q_approach, f"the approach above {s.looks[0].feature!r}")]
+    out += [(k.q, f"the camera over {k.feature!r} at {math.degrees(k.turn):g} deg")
+            for k in s.looks]
+    return out + [(s.q_retract, "the retract")]
+
+
+class LocalMapStage(CalibrationStage):
+    """The local map stage (module docstring)."""
+
+    name = STAGE
+
+    def check(self, options: dict[str, Any], context: StageContext) -> np.ndarray:
+        s = plan_map(options, context)
+        check_chain(context, _chain(s), s.speed)
+        return s.q_retract
+
+    def run(self, options: dict[str, Any], context: StageContext) -> Correction:
+        if context.controller is None:
+            raise CalibrationError(f"{STAGE}: running needs a controller")
+        t_start = time.perf_counter()
+        s = plan_map(options, context)
+        check_chain(context, _chain(s), s.speed)
+        robot, ctrl = context.robot, context.controller
+        try:
+            camera = ctrl.sensor(s.camera)
+        except RoblineError as exc:
+            raise CalibrationError(f"{STAGE}: {exc}") from None
+        mover = Mover(robot, ctrl, s.speed, context.check_path)
+        mover.go(s.q_approach, f"the approach above {s.looks[0].feature!r}")
+        readings: list[dict[str, Any]] = []
+        for k in s.looks:
+            what = f"the camera over {k.feature!r} at {math.degrees(k.turn):g} deg"
+            mover.go(k.q, what)
+            try:
+                m = find_dot_near(camera.capture(), s.model.centre_px, s.search_px)
+            except CameraError as exc:
+                mover.go(s.q_retract, "the retract")
+                raise CalibrationError(f"{STAGE}: feature {k.feature!r} (yaw "
+                                       f"{math.degrees(k.turn):g} deg, sweep {k.repeat + 1}): "
+                                       f"{exc}; nothing was changed") from None
+            q = ctrl.joints()
+            v = s.model.pixel_to_vision(m.x_px, m.y_px)
+            readings.append({"feature": k.feature, "turn": k.turn, "repeat": k.repeat, "q": q,
+                             "T_m_e": robot.robot.fk(q), "v": (float(v[0]), float(v[1]))})
+        mover.go(s.q_retract, "the retract")
+        return map_correction(s, readings, mover.motion_time, time.perf_counter() - t_start)
+
+
+__all__ = ["LocalMapStage", "Look", "MapSetup", "plan_map"]

@@ -1,0 +1,171 @@
+"""The local error map, pure maths (synthetic readings built with eq. (2) of
+robline.calibration.local_map): a known field recovered exactly without noise and within
+the noise with it, the model chosen by the data, compensation's fixed point."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from robline.calibration.local_fit import CANDIDATES, Readings, fit, misses, parameters, select
+from robline.calibration.local_map import (LocalMap, LocalMapError, as_map, compensate,
+                                           compensate_q, perturb, predict, unperturb)
+from robline.geometry import se3
+
+MM, DEG = 1e-3, math.pi / 180
+#: a camera TCF like the SCARA's (lever about 99 mm, object plane 150 mm below e)
+T_E_V = se3.pose(se3.rot_z(-27 * DEG), (-0.0464, -0.0881, 0.150))
+#: mapping features on a board 200 x 150 mm, like p1..p8 (m)
+FEATURES = {f"f{i}": np.array([0.26 + 0.16 * (i % 4) / 3, -0.32 - 0.115 * (i // 4), 0.012])
+            for i in range(8)}
+TURNS = (0.0, -60 * DEG, -120 * DEG)
+XY_ONLY = [n for n, c in CANDIDATES.items() if c[0] == "xy"]
+
+
+def joints_of(p_xy: np.ndarray) -> np.ndarray:
+    """Toy arm joints of a flange position (a smooth one-to-one map, for joint maps)."""
+    x, y = p_xy[0], p_xy[1]
+    return np.array([math.atan2(y, x), 3.0 * math.hypot(x, y), 0.0, 0.0])
+
+
+def true_map(model: str, rng: np.random.Generator, lever: bool, size: float = 2e-4,
+             eps: tuple[float, float] = (0.0, 0.0)) -> LocalMap:
+    """A random field of candidate `model` (coefficients about `size` m, dtheta ~0.1 deg)."""
+    coordinates, nx, nt = CANDIDATES[model]
+    n, m = (nx + 1) * (nx + 2) // 2, (nt + 1) * (nt + 2) // 2 - (1 if lever else 0)
+    origin = (0.33, -0.38) if coordinates == "xy" else (-0.86, 1.5)
+    return LocalMap(model, coordinates, nx, nt, not lever, origin,
+                    0.1 if coordinates == "xy" else 0.3, tuple(rng.normal(0, size, n)),
+                    tuple(rng.normal(0, size, n)), tuple(rng.normal(0, 2e-3, m)),
+                    {"camera": eps} if lever else {})
+
+
+def readings(truth: LocalMap, rng: np.random.Generator, noise: float = 0.0,
+             repeats: int = 1, features: dict[str, np.ndarray] = FEATURES) -> Readings:
+    """The camera over each feature at each yaw, the true flange `truth` off the nominal."""
+    eps = truth.tcf.get("camera", (0.0, 0.0))
+    T_e_true = se3.trans(eps[0], eps[1], 0.0) @ T_E_V
+    T, v, pf, names, q = [], [], [], [], []
+    for _ in range(repeats):
+        for name, p in features.items():
+            for t in TURNS:
+                T_nom = se3.pose(se3.rot_z(t) @ se3.rot_x(math.pi), p) @ se3.inv(T_E_V)
+                qk = joints_of(T_nom[:2, 3])
+                T_true = perturb(T_nom, predict(truth, T_nom, qk))
+                pv = se3.inv(T_true @ T_e_true) @ np.append(p, 1.0)
+                T.append(T_nom)
+                v.append(pv[:2] + rng.normal(0.0, noise, 2))
+                pf.append(p)
+                names.append(name)
+                q.append(qk)
+    return Readings.of(T, v, pf, T_E_V, names, q)
+
+
+@pytest.mark.parametrize("model", ["affine", "quadratic", "cubic", "joint_quadratic"])
+@pytest.mark.parametrize("lever", [True, False])
+def test_a_known_field_is_recovered_exactly(model: str, lever: bool) -> None:
+    rng = np.random.default_rng(7)
+    truth = true_map(model, rng, lever, eps=(0.3 * MM, -0.2 * MM))
+    d = readings(truth, rng)
+    got = fit(d, model, lever, origin=truth.origin)
+    for name in ("dx", "dy", "dtheta"):
+        assert np.allclose(getattr(got, name), getattr(truth, name), atol=1e-12, rtol=0), name
+    if lever:
+        assert got.tcf["camera"] == pytest.approx(truth.tcf["camera"], abs=1e-12)
+    assert np.max(misses(got, d, "camera")) < 1e-12
+
+
+def test_a_known_field_is_recovered_within_the_noise() -> None:
+    rng = np.random.default_rng(11)
+    truth = true_map("quadratic", rng, True, eps=(0.1 * MM, 0.05 * MM))
+    sigma = 0.01 * MM
+    d = readings(truth, rng, noise=sigma, repeats=3)
+    got = fit(d, "quadratic", True)
+    # where the flange went: the map's error there is about sigma sqrt(p / n) per axis
+    err = got.delta(d.p) - truth.delta(d.p)
+    bound = 4 * sigma * math.sqrt(parameters("quadratic", True) / (2 * len(d)))
+    assert np.sqrt(np.mean(err[:, :2] ** 2)) < bound
+    assert np.std(misses(got, d, "camera")) < 2 * sigma  # the fit leaves the noise
+
+
+@pytest.mark.parametrize("model", ["constant", "translation_affine", "affine"])
+def test_selection_picks_the_model_of_the_data(model: str) -> None:
+    rng = np.random.default_rng(3)
+    truth = true_map(model, rng, lever=False, size=3e-4)
+    d = readings(truth, rng, noise=0.002 * MM, repeats=2)
+    sel = select(d, XY_ONLY, lever=False)
+    assert sel.map.model == model, [(s.model, s.rms) for s in sel.scores]
+    assert sel.chosen.rms is not None and sel.chosen.rms < 0.01 * MM
+
+
+def test_selection_prefers_a_joint_map_for_a_field_smooth_in_the_joints() -> None:
+    rng = np.random.default_rng(5)
+    truth = true_map("joint_cubic", rng, lever=True, size=2e-3)
+    d = readings(truth, rng, noise=0.001 * MM, repeats=2)
+    sel = select(d)
+    assert sel.map.coordinates == "joints"
+    xy = min((s for s in sel.scores if CANDIDATES[s.model][0] == "xy"), key=lambda s: s.rms)
+    assert sel.chosen.rms < xy.rms
+
+
+def test_too_few_features_or_a_single_yaw_cannot_be_fitted() -> None:
+    rng = np.random.default_rng(1)
+    truth = true_map("affine", rng, lever=True)
+    two = {k: FEATURES[k] for k in ("f0", "f1")}
+    with pytest.raises(LocalMapError, match="at least 3"):
+        select(readings(truth, rng, features=two), XY_ONLY)
+    d = readings(truth, rng)
+    one_yaw = d.subset(np.arange(len(d)) % len(TURNS) == 0)
+    with pytest.raises(LocalMapError, match="do not determine"):
+        fit(one_yaw, "constant", lever=True)
+
+
+def test_compensation_puts_the_true_tcf_on_the_goal() -> None:
+    rng = np.random.default_rng(2)
+    T_e_vac = se3.trans(-0.054, -0.017, 0.130)
+    goal = se3.pose(se3.rot_z(0.4) @ se3.rot_x(math.pi), (0.31, -0.36, 0.01))
+    for model in ("quadratic", "joint_cubic"):
+        lm = true_map(model, rng, lever=True, size=5e-4, eps=(0.2 * MM, 0.1 * MM))
+        for tool, T_e in (("vacuum", T_e_vac), ("camera", T_E_V)):
+            def solve(T: np.ndarray, T_e: np.ndarray = T_e) -> np.ndarray:
+                return joints_of((T @ se3.inv(T_e))[:2, 3])
+
+            T_cmd, q, delta = compensate_q(lm, goal, T_e, solve, tool)
+            T_e_true = T_e if tool == "vacuum" else se3.trans(0.2 * MM, 0.1 * MM, 0.0) @ T_e
+            flange = T_cmd @ se3.inv(T_e)
+            q_cmd = joints_of(flange[:2, 3])
+            T_true = perturb(flange, predict(lm, flange, q_cmd)) @ T_e_true
+            # two iterations of the fixed point: the error shrinks by the map's gradient
+            # (~0.005) per iteration, ~1e-8 m from a 1 mm correction
+            assert np.abs(T_true - goal).max() < 1e-7, (model, tool)
+            assert delta == pytest.approx(predict(lm, flange, q_cmd), abs=1e-7)
+            more = compensate(lm, goal, T_e, solve, tool, iterations=6) @ se3.inv(T_e)
+            T_more = perturb(more, predict(lm, more, joints_of(more[:2, 3]))) @ T_e_true
+            assert np.abs(T_more - goal).max() < 1e-13
+    xy = true_map("affine", rng, lever=False)
+    T_cmd = compensate(xy, goal, T_e_vac)  # an xy map needs no IK
+    flange = T_cmd @ se3.inv(T_e_vac)
+    assert np.abs(perturb(flange, predict(xy, flange)) @ T_e_vac - goal).max() < 1e-7
+    with pytest.raises(LocalMapError, match="needs the IK"):
+        compensate(true_map("joint_affine", rng, lever=True), goal, T_e_vac)
+
+
+def test_perturb_and_unperturb_are_inverse() -> None:
+    T = se3.pose(se3.rot_z(1.1) @ se3.rot_x(math.pi), (0.3, -0.2, 0.1))
+    d = (1e-3, -2e-3, 0.01)
+    assert np.abs(unperturb(perturb(T, d), d) - T).max() < 1e-15
+    assert perturb(T, d)[:3, 3] == pytest.approx(T[:3, 3] + [1e-3, -2e-3, 0.0], abs=1e-15)
+
+
+def test_stored_models_round_trip_and_bad_ones_are_named() -> None:
+    lm = true_map("joint_quadratic", np.random.default_rng(4), lever=True, eps=(1e-4, 0.0))
+    assert as_map(lm.to_json()) == lm
+    bad = lm.to_json() | {"dx": [0.0]}
+    with pytest.raises(LocalMapError, match="region 'p_region'.*coefficients"):
+        LocalMap.from_json(bad, "region 'p_region'")
+    with pytest.raises(LocalMapError, match="kind"):
+        LocalMap.from_json({"kind": "spline"})
+    with pytest.raises(LocalMapError, match="not finite"):
+        LocalMap.from_json(lm.to_json() | {"scale": -1.0})

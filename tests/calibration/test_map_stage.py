@@ -1,0 +1,80 @@
+"""The local_map stage in the virtual cell with the robot's errors on: the camera commanded
+over held-out features with the region's model lands within the paper's Table III figures
+(the truth scores it), and the stage's refusals leave the robot and the database alone."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from robline.calibration.stage import CalibrationError, apply_correction, get_stage
+from robline.sim.cell import VirtualCell
+
+from mapsupport import DEG, MM, calibrated_rig, camera_misses, mapping_spec
+from stagesupport import Rig
+
+HOLDOUT = {"p_region": ["p5", "p8"], "a_region": ["a6", "a7"]}
+#: the issue's target (Table III, compensation on): held-out points [m]
+MEAN_TOL, WORST_TOL = 0.015 * MM, 0.045 * MM
+
+
+@pytest.mark.parametrize("region", ["p_region", "a_region"])
+def test_a_mapped_region_puts_the_camera_on_held_out_features(tmp_path, region) -> None:
+    rig = calibrated_rig(tmp_path, seed=3)
+    c = get_stage("local_map").run({"region": region, "holdout": HOLDOUT[region]},
+                                   rig.context())
+    assert c.changes == {} and set(c.models) == {region}
+    assert c.data["holdout"] == HOLDOUT[region] and len(c.data["features"]) == 8
+    assert c.data["model"].startswith("joint_")  # the data choose a map in the joints
+    assert c.data["residual"] < 0.02 * MM  # the held-out RMS: about the repeatability
+    rev = apply_correction(rig.db, c)
+    model = rig.db.region_model(region)
+    assert model is not None and model["region"] == region and rig.db.head() == rev
+    assert rig.db.history()[-1].models[0].region == region
+    turns = [0.0, -45 * DEG]  # a mapped yaw and one between the mapped ones
+    off = camera_misses(rig, HOLDOUT[region], None, turns, repeats=1)
+    on = camera_misses(rig, HOLDOUT[region], model, turns, repeats=3)
+    miss_off, miss_on = np.hypot(off[:, 0], off[:, 1]), np.hypot(on[:, 0], on[:, 1])
+    assert miss_off.mean() > 0.2 * MM  # the robot is ~1 mm off uncompensated
+    assert miss_on.mean() <= MEAN_TOL and miss_on.max() <= WORST_TOL, miss_on / MM
+    # the map moves no yaw the camera sees: its calibrated TCF sets the camera's yaw
+    assert np.abs(on[:, 2] - off[:, 2].mean()).max() < 0.02 * DEG
+
+
+def test_refusals_before_motion(tmp_path) -> None:
+    rig = Rig(tmp_path, mapping_spec(), 1)
+    stage, n = get_stage("local_map"), len(rig.cell.log)
+    bad = [({}, "name the region"),
+           ({"region": "p_ref"}, "regions: p_region, a_region"),
+           ({"region": "p_region", "features": ["p1", "chip1_f1"]}, "on part 'chip1'"),
+           ({"region": "p_region", "features": ["p1", "a1"]}, "outside the footprint"),
+           ({"region": "p_region", "features": ["p1", "p2", "p3"], "holdout": ["p3"]},
+            "at least 3"),
+           ({"region": "p_region", "holdout": ["a1"]}, "not among the mapping features"),
+           ({"region": "p_region", "turns": [0]}, "cannot determine any model"),
+           ({"region": "p_region", "turns": "0"}, "list of camera yaws"),
+           ({"region": "p_region", "models": ["spline"]}, "unknown models"),
+           ({"region": "p_region", "branch": {"knee": "up"}}, "option 'branch'"),
+           ({"region": "p_region", "repeat": 2}, "did you mean")]
+    for options, match in bad:
+        with pytest.raises(CalibrationError, match=match):
+            stage.check(options, rig.context(controller=False))
+    assert len(rig.cell.log) == n
+    end = stage.check({"region": "a_region"}, rig.context(controller=False))
+    assert end is not None and len(rig.cell.log) == n
+
+
+def test_a_missing_dot_or_a_failed_gate_changes_nothing(tmp_path) -> None:
+    spec = mapping_spec()
+    rig = Rig(tmp_path, spec, 2)
+    head = rig.db.head()
+    with pytest.raises(CalibrationError, match="gate max_residual .* feature 'p"):
+        get_stage("local_map").run({"region": "p_region", "max_residual": 0.001, "repeats": 1},
+                                   rig.context())
+    # a dot the database has that is not on the board (the truth has no p8)
+    truth_spec = mapping_spec()
+    del truth_spec.frames["p8"]
+    rig.cell = VirtualCell(truth_spec, seed=2, q0=rig.cell.joints())
+    with pytest.raises(CalibrationError, match="feature 'p8'.*nothing was changed"):
+        get_stage("local_map").run({"region": "p_region", "repeats": 1}, rig.context())
+    assert rig.db.head() == head and rig.db.region_model("p_region") is None
