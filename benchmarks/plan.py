@@ -37,7 +37,7 @@ from robline.task import parse_task  # noqa: E402
 
 def _map_every_region(job: Job, q0) -> None:
     """A synthetic joint_quadratic map in every region, on the branch taken from `q0`."""
-    from robline.calibration.local_map import LocalMap
+    from robline.plan.local_map import LocalMap
     from robline.plan.targets import tcf_on_target
 
     snap = job.db.snapshot()

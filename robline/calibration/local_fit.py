@@ -1,5 +1,5 @@
 """Fitting a local error map to camera readings and choosing its model by the data (the
-equations are in `robline.calibration.local_map`).
+equations are in `robline.plan.local_map`).
 
 Fit: eq. (3) is linear in c_x, c_y, eps and, to first order, in c_theta; the linear solve
 starts a Gauss-Newton iteration on the exact (3) (the step is below 1e-15 after two or
@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from robline.calibration.local_map import (ARM_JOINTS, SCALES, LocalMap, LocalMapError, as_map,
+from robline.plan.local_map import (ARM_JOINTS, SCALES, LocalMap, LocalMapError, as_map,
                                            basis)
 
 #: candidate name -> (coordinates, xy_degree, theta_degree), simplest first within each kind

@@ -21,7 +21,7 @@ import numpy as np
 
 from robline.calibration.gates import TO_DEG, TO_MM, check_gates
 from robline.calibration.local_fit import Readings, misses, select
-from robline.calibration.local_map import LocalMapError
+from robline.plan.local_map import LocalMapError
 from robline.calibration.options import Gates
 from robline.calibration.stage import CalibrationError, Correction
 

@@ -5,7 +5,7 @@ The stage plans from the live database: for each mapping feature of the region (
 every feature frame inside the region's footprint, 0 <= x <= size_x, 0 <= y <= size_y in
 the region frame, that is not on a part: a part's fiducials move with it), the camera's TCF is commanded over the feature where the database has
 it, once per camera yaw in `turns` (default 0, -60, -120 deg about the feature's Z: more than
-one yaw per feature tells the flange's turn from its shift, `robline.calibration.local_map`),
+one yaw per feature tells the flange's turn from its shift, `robline.plan.local_map`),
 `repeats` sweeps (each look a fresh move, so the robot's repeatability averages). Every look
 uses one arm branch (`branch`, e.g. {elbow: right}; default: the one nearest the robot's
 joints now): a map holds for the branch it was made in, and the planner uses it only

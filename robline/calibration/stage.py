@@ -27,7 +27,7 @@ class CalibrationError(RoblineError):
 @dataclass(frozen=True)
 class Correction:
     """New poses `T_parent_frame` [m] by frame, why, the statistics and raw samples behind
-    them, and new local error models by region (`robline.calibration.local_map`, JSON-safe)."""
+    them, and new local error models by region (`robline.plan.local_map`, JSON-safe)."""
 
     stage: str
     changes: dict[str, np.ndarray]

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from robline.calibration.local_map import LocalMap, LocalMapError, compensate_q
+from robline.plan.local_map import LocalMap, LocalMapError, compensate_q
 from robline.cell.snapshot import Snapshot
 from robline.cell.spec import BASE
 from robline.geometry import inv

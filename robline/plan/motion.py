@@ -26,7 +26,7 @@ class Compensation:
     """How a target's goals were pre-corrected: `region` the mapped region whose local
     error model was used (None: planned uncorrected, `note` says why), the model's
     revision, and delta = (dx, dy, dtheta) [m, m, rad] of the map at the goal (the
-    command is the goal moved back by it, `robline.calibration.local_map`)."""
+    command is the goal moved back by it, `robline.plan.local_map`)."""
 
     target: str
     region: str | None

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from robline.calibration.local_map import LocalMap, perturb, predict
+from robline.plan.local_map import LocalMap, perturb, predict
 from robline.cell.db import CellDatabase
 from robline.cell.loader import load_cell
 from robline.geometry import inv, se3

@@ -1,5 +1,5 @@
 """The local error map, pure maths (synthetic readings built with eq. (2) of
-robline.calibration.local_map): a known field recovered exactly without noise and within
+robline.plan.local_map): a known field recovered exactly without noise and within
 the noise with it, the model chosen by the data, compensation's fixed point."""
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from robline.calibration.local_fit import CANDIDATES, Readings, fit, misses, parameters, select
-from robline.calibration.local_map import (LocalMap, LocalMapError, as_map, compensate,
+from robline.plan.local_map import (LocalMap, LocalMapError, as_map, compensate,
                                            compensate_q, perturb, predict, unperturb)
 from robline.geometry import se3
 
