@@ -1,11 +1,12 @@
 # yaml-language-server: $schema=../robline/schemas/task.schema.json
 #
 # The paper's six-part assembly (Red & Wang 1997, Fig. 12) on the SCARA cell, with its
-# calibration first (work in progress, issue 5): the tools' Z by touch-off and focus, the
-# camera and vacuum TCFs, then each part located by its two fiducials as delivered; then
-# pick each part and place it in its hole. The local maps of the robot's inaccuracy in
-# p_region and a_region come next; until then the robot's own error (0.5-1 mm between the
-# boards) still takes the parts out of tolerance.
+# calibration first (issue 5, work in progress): the tools' Z by touch-off and focus, the
+# camera and vacuum TCFs, the local maps of the robot's inaccuracy in both regions, then
+# each part located by its two fiducials as delivered; then pick each part and place it in
+# its hole, every target pre-corrected by its region's map. Seeds 0-3: five of six parts
+# within tolerance (errors 0.015-0.06 mm); the tall cylinder (0.0381 mm) misses by a few
+# hundredths.
 #   robline run tasks/assembly_calibrated.yaml
 #
 # Units: a bare number is in mm (lengths), deg (angles), s (times), mm/s (line
@@ -24,7 +25,13 @@ steps:
   - calibrate: {stage: camera_tcf, tool: camera}
   - calibrate: {stage: tablet_tcf, tool: vacuum}
   - home
-  # each part as delivered (up to 2 mm and 5 deg off): its two fiducials, planar rigid body
+  # the robot's local inaccuracy in each region: the camera over the boards' mapping
+  # features from three yaws; every later target in a region is pre-corrected
+  - calibrate: {stage: local_map, region: p_region}
+  - calibrate: {stage: local_map, region: a_region}
+  - home
+  # each part as delivered (up to 2 mm and 5 deg off): its two fiducials, planar rigid
+  # body, measured through the part board's map
   - calibrate: {stage: rigid_body, frame: chip1, mode: 2d}
   - calibrate: {stage: rigid_body, frame: chip2, mode: 2d}
   - calibrate: {stage: rigid_body, frame: cylinder3, mode: 2d}

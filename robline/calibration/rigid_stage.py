@@ -36,6 +36,8 @@ from robline.calibration.rigid_math import (K_SIGMA, MAX_ROTATION, RigidMeasurem
 from robline.calibration.stage import CalibrationError, CalibrationStage, Correction, StageContext
 from robline.errors import RoblineError
 from robline.geometry import se3
+from robline.plan.compensation import Compensator
+from robline.plan.local_map import perturb, predict
 from robline.plan.targets import lift, tcf_on_target
 from robline.sensors.camera import CameraError, CameraModel, find_dot_near
 from robline.trajectory.line import plan_line_move
@@ -193,9 +195,11 @@ class RigidBodyStage(CalibrationStage):
         mover = Mover(robot, ctrl, s.speed, context.check_path)
         seen: dict[str, dict[str, Any]] = {}
         T_m_F = robot.T_m_frame(s.frame)
-        for k, f in enumerate(s.features):
-            if k:  # a board several mm off: look where the features seen so far put it
-                f = _predicted(s, f, T_m_F, seen, robot, ctrl.joints())
+        comp = Compensator()
+        comp.update(context.db.snapshot())
+        notes: dict[str, str] = {}
+        for f in s.features:  # a board mm off: look where the features seen so far put it
+            f = _predicted(s, f, T_m_F, seen, robot, ctrl.joints(), comp)
             mover.go(f.q_camera, f"the camera over {f.name!r}")
             q_up = None
             looks = []
@@ -212,7 +216,9 @@ class RigidBodyStage(CalibrationStage):
                     raise CalibrationError(f"rigid_body: feature {f.name!r}: {exc}; nothing "
                                            "was changed") from None
                 v = model.pixel_to_vision(m.x_px, m.y_px)
-                p = robot.robot.fk(ctrl.joints()) @ T_e_v @ np.array([v[0], v[1], 0.0, 1.0])
+                T_m_v = seen_through_map(comp, f.T_m_M, robot.robot.fk(ctrl.joints()),
+                                         ctrl.joints(), T_e_v, s.camera, notes)
+                p = T_m_v @ np.array([v[0], v[1], 0.0, 1.0])
                 looks.append(f.T_m_M[:3, :3].T @ (p[:3] - f.T_m_M[:3, 3]))
             d = np.mean(looks, axis=0)
             seen[f.name] = {"dx": float(d[0]), "dy": float(d[1]), "looks": len(looks),
@@ -240,18 +246,43 @@ class RigidBodyStage(CalibrationStage):
                 seen[f.name]["dz"] = float(f.T_m_M[:3, 2] @ (p_t - f.T_m_M[:3, 3]))
                 mover.go(f.q_top, f"the touch-off above {f.name!r}")
         mover.go(s.q_retract, "the retract")
+        map_note = notes.get("", "")
         return rigid_correction(s, context, seen, mover.motion_time,
-                                time.perf_counter() - t_start)
+                                time.perf_counter() - t_start, map_note)
+
+
+def seen_through_map(comp: Compensator, T_m_M: np.ndarray, T_m_e: np.ndarray, q: np.ndarray,
+                     T_e_v: np.ndarray, camera: str, notes: dict[str, str]) -> np.ndarray:
+    """The camera's TCF as the robot really holds it where the feature at `T_m_M` lies:
+    through the local map of its region if there is one (the flange's error there, and the
+    map's lever correction of this camera), else the nominal `T_m_e @ T_e_v`. Without it, a
+    part measured with the camera would carry the camera's error, and a corrected pick
+    would apply the map a second time."""
+    r = comp.region_at(T_m_M)
+    if r is None or r.map is None:
+        notes.setdefault("", "measured without a local map (none covers the feature)")
+        return T_m_e @ T_e_v
+    T_true = perturb(T_m_e, predict(r.map, T_m_e, q))
+    T_v = T_e_v.copy()
+    eps = r.map.tcf.get(camera)
+    if eps is not None:
+        T_v[:2, 3] += eps
+    notes.setdefault("", f"measured through the {r.map.model} map of {r.name} (revision "
+                         f"{r.revision})")
+    return T_true @ T_v
 
 
 def _predicted(s: RigidSetup, f: Feature, T_m_F: np.ndarray, seen: dict[str, dict[str, Any]],
-               robot: Any, q: np.ndarray) -> Feature:
-    """Feature `f` re-planned where the features measured so far predict it: the mean shift
-    of one, the planar rigid motion of two or more (the camera's Δx, Δy)."""
+               robot: Any, q: np.ndarray, comp: Compensator) -> Feature:
+    """Feature `f` re-planned where the features measured so far predict it (the mean shift
+    of one, the planar rigid motion of two or more: the camera's Δx, Δy), the camera
+    commanded through the region's local map if there is one."""
     done = [g for g in s.features if g.name in seen]
     meas = [RigidMeasurement.of(g.name, se3.inv(T_m_F) @ g.T_m_M, seen[g.name]["dx"],
                                 seen[g.name]["dy"], None) for g in done]
-    if len(done) == 1:
+    if not done:
+        T_m_M = f.T_m_M
+    elif len(done) == 1:
         d = done[0].T_m_M[:3, :3] @ np.array([meas[0].delta[0], meas[0].delta[1], 0.0])
         T_m_M = f.T_m_M.copy()
         T_m_M[:3, 3] += d
@@ -264,6 +295,20 @@ def _predicted(s: RigidSetup, f: Feature, T_m_F: np.ndarray, seen: dict[str, dic
         T_m_M = T_m_F @ fit.T_F_Fp @ se3.inv(T_m_F) @ f.T_m_M
     T_cam = tcf_on_target(T_m_M)
     q_cam = solve(robot, T_cam, s.camera, q, f"the camera over {f.name!r} (predicted)")
+    r = comp.region_at(T_m_M)
+    if r is not None and r.map is not None:  # the camera sent where it really sees the dot
+        sol = robot.ik_tcf(T_cam, s.camera, q_cam)
+        T_e_v = robot.T_e_tcf(s.camera)
+
+        def solve_on(T: np.ndarray, conf: Any) -> np.ndarray:
+            try:
+                return np.asarray(robot.solver.solve_tcf(T, T_e_v, q_cam, conf).q, dtype=float)
+            except RoblineError as exc:
+                raise CalibrationError(f"rigid_body: the camera over {f.name!r} (through the "
+                                       f"map): {exc}") from None
+
+        _, q_cam, _ = comp.goal(f.name, T_m_M, T_cam, T_e_v, s.camera, sol.q,
+                                sol.configuration, solve_on)
     q_top = f.q_top
     T_top, T_bottom = f.T_top, f.T_bottom
     if f.q_top is not None:
@@ -274,7 +319,7 @@ def _predicted(s: RigidSetup, f: Feature, T_m_F: np.ndarray, seen: dict[str, dic
 
 
 def rigid_correction(s: RigidSetup, context: StageContext, seen: dict[str, dict[str, Any]],
-                     motion_time: float, compute_time: float) -> Correction:
+                     motion_time: float, compute_time: float, map_note: str = "") -> Correction:
     """Solve the measured deviations, check the range, build the correction."""
     robot = context.robot
     T_m_F = robot.T_m_frame(s.frame)
@@ -303,7 +348,7 @@ def rigid_correction(s: RigidSetup, context: StageContext, seen: dict[str, dict[
                           for k, v in fit.residuals.items()},
             "residual_rms": fit.residual_rms, "outlier_sigmas": fit.outlier_sigmas,
             "iterations": fit.iterations, "method": fit.method, "sigma": s.sigma,
-            "motion_time": motion_time, "compute_time": compute_time}
+            "motion_time": motion_time, "compute_time": compute_time, "map": map_note}
     return Correction("rigid_body", {s.frame: new}, reason, data)
 
 
