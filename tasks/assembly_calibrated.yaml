@@ -6,7 +6,7 @@
 # each part located by its two fiducials as delivered; then pick each part and place it in
 # its hole, every target pre-corrected by its region's map. Seeds 0-3: five of six parts
 # within tolerance (errors 0.015-0.06 mm); the tall cylinder (0.0381 mm) misses by a few
-# hundredths.
+# hundredths. `- calibrate: auto` derives the same sequence from the steps below.
 #   robline run tasks/assembly_calibrated.yaml
 #
 # Units: a bare number is in mm (lengths), deg (angles), s (times), mm/s (line

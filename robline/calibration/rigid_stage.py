@@ -39,12 +39,11 @@ from robline.geometry import se3
 from robline.plan.compensation import Compensator
 from robline.plan.local_map import perturb, predict
 from robline.plan.targets import lift, tcf_on_target
-from robline.sensors.camera import CameraError, CameraModel, find_dot_near
+from robline.sensors.camera import CameraError, CameraModel, find_dot_nearest
 from robline.trajectory.line import plan_line_move
 
 OPTIONS = ("frame", "features", "camera", "touch", "mode", "looks", "sigma", "k_sigma",
-           "max_rotation", "max_shift", "search", "clearance", "overtravel", "touch_speed", "speed")
-SEARCH = 3.5e-3  #: the dot is looked for within this of the image centre [m]
+           "max_rotation", "max_shift", "clearance", "overtravel", "touch_speed", "speed")
 LOOKS = 3  #: images of each feature, each after a fresh arrival (averaged)
 LOOK_LIFT = 5e-3  #: the camera backs off this far between looks [m]
 SIGMA = 0.1e-3  #: default measurement uncertainty on an uncompensated robot [m]
@@ -76,7 +75,6 @@ class RigidSetup:
     k_sigma: float
     max_rotation: float
     max_shift: float
-    search_px: int
     looks: int
     touch_speed: float
     speed: float
@@ -126,7 +124,6 @@ def plan_rigid(options: dict[str, Any], context: StageContext) -> RigidSetup:
     k_sigma = opts.number("k_sigma", K_SIGMA, 1.0, 100.0)
     max_rotation = opts.quantity("max_rotation", MAX_ROTATION, "angle", 0.0, math.radians(15))
     max_shift = opts.quantity("max_shift", MAX_SHIFT, "length", 0.0, 0.05)
-    search = opts.quantity("search", SEARCH, "length", 0.5e-3, 0.02)
     looks = opts.integer("looks", LOOKS, 1, 50)
     touch_speed = opts.quantity("touch_speed", TOUCH_SPEED, "length", 0.1e-3, 0.05)
     speed = opts.percent("speed", SPEED_SCALE)
@@ -158,9 +155,8 @@ def plan_rigid(options: dict[str, Any], context: StageContext) -> RigidSetup:
     last_tool = touch if mode == "3d" else cam
     q_retract = solve(robot, lift(robot.fk_tcf(q, last_tool), APPROACH), last_tool, q,
                       "the retract")
-    px = CameraModel.from_tool(robot.tools[cam].params).pixel_size
     return RigidSetup(frame, cam, touch, mode, features, sigma, k_sigma, max_rotation,
-                      max_shift, int(round(search / px)), looks, touch_speed, speed, q_retract)
+                      max_shift, looks, touch_speed, speed, q_retract)
 
 
 def _chain(s: RigidSetup) -> list[tuple[np.ndarray, str]]:
@@ -210,8 +206,8 @@ class RigidBodyStage(CalibrationStage):
                                      s.camera, f.q_camera, f"the camera above {f.name!r}")
                     mover.go(q_up, f"the camera above {f.name!r}")
                     mover.go(f.q_camera, f"the camera over {f.name!r}")
-                try:  # the dot near the image centre: a second fiducial may be in view too
-                    m = find_dot_near(camera.capture(), model.centre_px, s.search_px)
+                try:  # the dot nearest the image centre: a second fiducial may be in view
+                    m = find_dot_nearest(camera.capture(), model.centre_px)
                 except CameraError as exc:
                     raise CalibrationError(f"rigid_body: feature {f.name!r}: {exc}; nothing "
                                            "was changed") from None

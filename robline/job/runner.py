@@ -17,6 +17,7 @@ from typing import Callable
 
 import numpy as np
 
+from robline.calibration.auto import expand
 from robline.calibration.stage import (CalibrationError, StageContext, apply_correction,
                                        get_stage)
 from robline.cell.db import CellDatabase
@@ -122,7 +123,7 @@ class Job:
 
     def __init__(self, script: TaskScript, db: CellDatabase, *, collisions: bool = True,
                  dt: float = SAMPLE_DT) -> None:
-        self.script = script
+        self.script = expand(script, db)  # `calibrate: auto` becomes the stages it needs
         self.db = db
         self.robot = CellRobot(db)
         self.planner = Planner(self.robot)

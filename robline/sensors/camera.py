@@ -18,6 +18,7 @@ So a dot right of the image centre has X_v > 0 and a dot below it (larger row) h
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 
 import cv2
@@ -278,8 +279,34 @@ def find_dot_near(image: np.ndarray, near_px: tuple[float, float], half_window_p
     if x1 - x0 < 8 or y1 - y0 < 8:
         raise DotNotFoundError(f"the window around ({near_px[0]:.1f}, {near_px[1]:.1f}) px lies "
                                "outside the image")
-    m = find_dot(img[y0:y1, x0:x1], **options)  # type: ignore[arg-type]
+    try:
+        m = find_dot(img[y0:y1, x0:x1], **options)  # type: ignore[arg-type]
+    except MultipleDotsError as exc:
+        raise MultipleDotsError(f"{exc} (in the window around ({near_px[0]:.1f}, "
+                                f"{near_px[1]:.1f}) px)",
+                                [(x + x0, y + y0) for x, y in exc.centres_px], exc.areas_px) from None
+    except DotAtBorderError as exc:
+        c = (exc.centre_px[0] + x0, exc.centre_px[1] + y0)
+        raise DotAtBorderError(f"the dot at about ({c[0]:.1f}, {c[1]:.1f}) px is cut by the edge "
+                               f"of the +-{half_window_px} px search window around "
+                               f"({near_px[0]:.1f}, {near_px[1]:.1f}) px: it is farther from "
+                               "where it was expected", c, exc.clearance_px) from None
     return dataclasses.replace(m, x_px=m.x_px + x0, y_px=m.y_px + y0)
+
+
+def find_dot_nearest(image: np.ndarray, expected_px: tuple[float, float],
+                     min_half_window_px: int = 20, **options: float) -> DotMeasurement:
+    """The dot nearest `expected_px` (x, y) [px] when several may be in view (the other
+    fiducial of a small part): the only dot if there is one, else the nearest blob measured
+    in a window reaching halfway to the next one (at least `min_half_window_px`)."""
+    try:
+        return find_dot(image, **options)  # type: ignore[arg-type]
+    except MultipleDotsError as exc:
+        c = sorted(exc.centres_px, key=lambda p: math.hypot(p[0] - expected_px[0],
+                                                            p[1] - expected_px[1]))
+        half = max(min_half_window_px,
+                   int(0.5 * math.hypot(c[1][0] - c[0][0], c[1][1] - c[0][1])))
+        return find_dot_near(image, c[0], half, **options)
 
 
 @dataclass(frozen=True)

@@ -4,10 +4,12 @@ database; later steps use the correction and start where the stage left the robo
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from robline.cli import main
 from robline.cli_run import start_joints
 from robline.job.runner import Job
+from robline.plan.motion import PlanError
 from robline.sim import VirtualCell
 
 from conftest import SCARA
@@ -108,3 +110,27 @@ def test_a_local_map_made_in_a_job_corrects_the_later_steps(db, task) -> None:
     assert result.steps[-1].revision == rev == db.head()  # planned with the new model
     dx, dy, _ = tcf_on_frame_error(cell, "camera", "a6")
     assert np.hypot(dx, dy) < 0.045e-3  # a held-out feature: the robot alone is ~1 mm off
+
+
+def test_calibrate_auto_derives_the_stages_the_task_needs(db, task) -> None:
+    job = Job(task("  - home\n  - calibrate: auto\n  - pick: chip1\n"
+                   "  - place: {part: chip1, at: hole1}\n"), db)
+    stages = [(s.stage, s.options) for s in job.script.steps if hasattr(s, "stage")]
+    assert stages == [("tcf_z", {"tool": "vacuum", "camera": "camera"}),
+                      ("camera_tcf", {"tool": "camera"}), ("tablet_tcf", {"tool": "vacuum"}),
+                      ("local_map", {"region": "p_region"}), ("local_map", {"region": "a_region"}),
+                      ("rigid_body", {"frame": "chip1", "mode": "2d"})]
+    assert all(s.mark.line == 7 for s in job.script.steps[1:7])  # at the auto step
+
+
+def test_calibrate_auto_can_skip_what_has_not_changed(db, task) -> None:
+    from robline.calibration.auto import derive
+
+    script = task("  - calibrate: {stage: auto, skip_unchanged: true}\n  - movej: hole1\n")
+    T = db.resolve("flange", "camera")
+    db.apply({"camera": T}, "calibration", "test: as if camera_tcf ran",
+             {"stage": "camera_tcf"})
+    assert [s for s, _ in derive(script, db, skip_unchanged=True)] == ["tcf_z", "tablet_tcf",
+                                                                      "local_map"]
+    with pytest.raises(PlanError, match="unknown option 'skip'"):
+        Job(task("  - calibrate: {stage: auto, skip: true}\n"), db)

@@ -1,0 +1,443 @@
+"""The paper's assembly job on many virtual cells, three ways (issue 5, "What it must show").
+
+    .venv/bin/python benchmarks/assembly_montecarlo.py [--seeds 200] [--first-seed 0]
+        [--jobs 2] [--quick] [--ways off on oracle] [--oracle-without-noise] [--json out.json]
+
+Each seed s is one virtual cell of `cells/scara_assembly.yaml` drawn by its `simulation:`
+section as shipped (robot kinematic errors, tool TCF errors, part deliveries up to 2 mm and
+5°, repeatability 0.025 mm): `VirtualCell(spec, seed=s)`, exactly as `robline run --seed s`
+draws it. Every way runs on the same seeds, so the comparison is paired: the same truth
+(robot, tools, parts) and the same repeatability stream (its draws fall on different
+motions when the ways move differently).
+
+- **off**: `tasks/assembly.yaml` (no calibration) on a fresh database of the cell, as
+  `robline run` runs it: `Job(script, db)`, the virtual cell started at `start_joints`,
+  `job.run(cell)`.
+- **on**: `tasks/assembly_calibrated.yaml` the same way: whatever calibration stages that
+  file holds, then the assembly. A run whose check, calibration (refused or failed) or any
+  later step fails places nothing more: its unplaced parts count as failures, and the runs
+  are also counted separately with their reasons.
+- **oracle**: `tasks/assembly.yaml` planned with the TRUE cell (`benchmarks/assembly_oracle.py`
+  has the details): the true frames (parts as delivered, the tools' true TCFs) written into
+  a fresh database, and the true robot kinematics (the true Pinocchio model, its joint
+  offsets folded into the joint placements) with an IK for what a 4-axis robot controls
+  (a point and a yaw: the TCF, or the held part when placing). It reads the virtual cell's
+  truth (`cell._truth`: `robot`, `T_w`, `T_e_tcf`); nothing in robline does. With the
+  repeatability noise zeroed it places every part with 0.00000 mm error, so what it shows is
+  the robot's repeatability alone: the physical limit of this robot
+  (`--oracle-without-noise` shows it).
+
+Placements are scored by `robline.sim.placement_report` against the true holes: the
+position error |(dx, dy)| of the part's frame in its hole's axes and its rotation about the
+hole's Z. Per way and part: the success rate (met / runs: a part not placed is a failure),
+and over the placed parts the mean, standard deviation (ddof 0), 95th percentile and maximum
+of the position error [mm] and of |angle error| [deg]. The targets of issue 5, PASS or FAIL:
+with compensation on, at least 99.5 % of all placements within tolerance, at most 0.5
+percentage points below the oracle, and for every part a position-error standard deviation
+at most 1.5x the oracle's; with it off, the tight parts (position tolerance <= 0.0508 mm:
+the cylinder in hole3 and block6 in hole6) fail (success below 10 % each). Also the
+calibration's motion time (the executed time of the `calibrate` steps) and the run time.
+
+Run time: a default run (200 seeds, 600 runs) took 10-12 minutes on the 2-core machine with
+the calibrated task of 2026-12-13 (per run: off 0.3 s, on 4 s, oracle 1.5 s); stages added to
+that task add their time to "on". Progress is printed every 5 % of the runs.
+
+It is a benchmark, not a test: it asserts nothing and tunes nothing (the noise is the cell's).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import platform
+import re
+import sys
+import tempfile
+import time
+import traceback
+from collections import Counter
+from dataclasses import asdict, dataclass, field
+from multiprocessing import Pool
+from pathlib import Path
+from typing import Mapping, Sequence
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(HERE))
+
+from assembly_oracle import OracleJob, write_truth  # noqa: E402
+from robline.cell.db import CellDatabase  # noqa: E402
+from robline.cell.spec import CellSpec  # noqa: E402
+from robline.cli_format import table  # noqa: E402
+from robline.cli_run import checked_cell, start_joints  # noqa: E402
+from robline.geometry import DEG, MM  # noqa: E402
+from robline.job.runner import Job, RunResult  # noqa: E402
+from robline.sim import VirtualCell, placement_report  # noqa: E402
+from robline.task import parse_task  # noqa: E402
+from robline.task.steps import Calibrate, Place, TaskScript  # noqa: E402
+
+WAYS = ("off", "on", "oracle")
+TASKS = {"off": ROOT / "tasks" / "assembly.yaml",
+         "on": ROOT / "tasks" / "assembly_calibrated.yaml",
+         "oracle": ROOT / "tasks" / "assembly.yaml"}
+DEFAULT_SEEDS = 200
+QUICK_SEEDS = 10
+#: the issue's bars
+ON_MIN_RATE = 99.5  # [%] of all placements
+ON_MAX_GAP = 0.5  # [percentage points] below the oracle
+STD_RATIO = 1.5  # on's position-error std per part / the oracle's
+TIGHT_TOLERANCE = 0.0508 * MM  # parts with a position tolerance up to this are "tight"
+OFF_TIGHT_MAX_RATE = 10.0  # [%]: a tight part "fails" with compensation off below this
+
+
+@dataclass
+class PartResult:
+    """One part of one run, scored against the truth. SI ([m], [rad])."""
+
+    part: str
+    hole: str
+    placed: bool
+    met: bool
+    position_error: float
+    angle_error: float
+    tolerance: float | None
+
+
+@dataclass
+class RunRecord:
+    """One way on one seed: `status` ok | check failed | calibration failed | stopped | error."""
+
+    way: str
+    seed: int
+    status: str
+    reason: str = ""
+    parts: list[PartResult] = field(default_factory=list)
+    calibration_s: float = 0.0  # executed time of the calibrate steps (motions, dwells) [s]
+    executed_s: float = 0.0  # executed time of the whole job [s]
+    wall_s: float = 0.0  # computer time of the run [s]
+
+
+# ---- one run (in a worker) ---------------------------------------------------------------
+_SCRIPTS: dict[str, TaskScript] = {}
+_SPECS: dict[str, CellSpec] = {}
+
+
+def _script(way: str) -> TaskScript:
+    path = str(TASKS[way])
+    if path not in _SCRIPTS:
+        _SCRIPTS[path] = parse_task(path)
+    return _SCRIPTS[path]
+
+
+def _spec(script: TaskScript) -> CellSpec:
+    if script.cell is None:
+        raise RuntimeError(f"{script.source}: the task names no cell file")
+    if script.cell not in _SPECS:
+        _SPECS[script.cell] = checked_cell(script.cell)
+    return _SPECS[script.cell]
+
+
+def _status(script: TaskScript, result: RunResult) -> tuple[str, str]:
+    """How a run ended, and why (the first check error, or where it stopped)."""
+    if not result.plan.ok:
+        return "check failed", str(result.plan.errors[0])
+    if result.stopped is None:
+        return "ok", ""
+    m = re.match(r"step (\d+)", result.stopped)
+    if m and isinstance(script.steps[int(m.group(1)) - 1], Calibrate):
+        return "calibration failed", result.stopped
+    return "stopped", result.stopped
+
+
+def _run(way: str, seed: int, noise_free: bool) -> RunRecord:
+    script = _script(way)
+    spec = _spec(script)
+    with tempfile.TemporaryDirectory(prefix="robline-mc-") as tmp:
+        with CellDatabase.create(os.path.join(tmp, f"{spec.name}.db"), spec,
+                                 reason=f"assembly_montecarlo {way} seed {seed}") as db:
+            job = Job(script, db)
+            cell = VirtualCell(db.spec(revision=1), seed=seed, q0=start_joints(job))
+            if way == "oracle":
+                if noise_free:  # the check of the oracle: nothing should be left
+                    cell._truth.noise = (0.0, 0.0)
+                write_truth(db, cell._truth)  # benchmark code: the oracle reads the truth
+                job = OracleJob(script, db, cell._truth)
+            result = job.run(cell)
+            placements = placement_report(cell)
+    status, reason = _status(script, result)
+    placed_parts = {s.part for s in script.steps if isinstance(s, Place)}
+    parts = [PartResult(p.part, p.hole, p.placed, p.met, p.position_error, p.angle_error,
+                        p.tolerance_position) for p in placements if p.part in placed_parts]
+    calibration = sum(r.executed_s for r in result.steps
+                      if isinstance(script.steps[r.index], Calibrate))
+    return RunRecord(way, seed, status, reason, parts, calibration,
+                     sum(r.executed_s for r in result.steps))
+
+
+def run_one(item: tuple[str, int, bool]) -> RunRecord:
+    """Run one way on one seed (the oracle without noise if the flag says so); an exception
+    is recorded (status "error"), not raised, so that one bad cell does not lose the others."""
+    way, seed, noise_free = item
+    t0 = time.perf_counter()
+    try:
+        record = _run(way, seed, noise_free)
+    except Exception as exc:  # noqa: BLE001 - reported with its traceback at the end
+        tb = traceback.format_exception(type(exc), exc, exc.__traceback__)
+        record = RunRecord(way, seed, "error", f"{type(exc).__name__}: {exc}\n" + "".join(tb[-3:]))
+    record.wall_s = time.perf_counter() - t0
+    return record
+
+
+# ---- statistics ------------------------------------------------------------------------
+@dataclass(frozen=True)
+class PartStats:
+    """One part under one way: success over all runs, error distribution over placed ones
+    ([mm], [deg]; NaN when nothing was placed)."""
+
+    part: str
+    hole: str
+    tolerance: float | None  # [m]
+    runs: int
+    placed: int
+    met: int
+    pos: tuple[float, float, float, float]  # mean, std, p95, max [mm]
+    ang: tuple[float, float, float, float]  # of |angle| [deg]
+
+    @property
+    def rate(self) -> float:
+        """Success rate [%] (met / runs)."""
+        return 100.0 * self.met / self.runs if self.runs else math.nan
+
+
+def _describe(x: np.ndarray) -> tuple[float, float, float, float]:
+    if len(x) == 0:
+        return (math.nan,) * 4
+    return (float(np.mean(x)), float(np.std(x)), float(np.percentile(x, 95)), float(np.max(x)))
+
+
+def part_stats(records: list[RunRecord], parts: list[tuple[str, str, float | None]]
+               ) -> list[PartStats]:
+    """Per part (name, hole, tolerance) over the runs of one way."""
+    out = []
+    for part, hole, tol in parts:
+        got = [p for r in records for p in r.parts if p.part == part]
+        placed = [p for p in got if p.placed]
+        out.append(PartStats(
+            part, hole, tol, len(records), len(placed), sum(p.met for p in got),
+            _describe(np.array([p.position_error for p in placed]) / MM),
+            _describe(np.abs(np.array([p.angle_error for p in placed])) / DEG)))
+    return out
+
+
+def overall_rate(stats: list[PartStats]) -> float:
+    """Share [%] of all placements (runs x parts) within tolerance."""
+    runs = sum(s.runs for s in stats)
+    return 100.0 * sum(s.met for s in stats) / runs if runs else math.nan
+
+
+def _f(v: float, digits: int = 4) -> str:
+    return "-" if math.isnan(v) else f"{v:.{digits}f}"
+
+
+def stats_table(by_way: dict[str, list[PartStats]]) -> str:
+    rows = []
+    for way, stats in by_way.items():
+        for s in stats:
+            rows.append([way, s.part, s.hole, _f(s.tolerance / MM) if s.tolerance else "-",
+                         f"{s.met}/{s.runs}", f"{s.rate:.2f}", s.placed,
+                         *(_f(v) for v in s.pos), *(_f(v, 3) for v in s.ang)])
+        placements = sum(s.runs for s in stats)
+        rows.append([way, "all", "", "", f"{sum(s.met for s in stats)}/{placements}",
+                     f"{overall_rate(stats):.2f}", sum(s.placed for s in stats)]
+                    + [""] * 8)
+    head = ["way", "part", "hole", "tol mm", "met/runs", "success %", "placed",
+            "pos mean", "pos std", "pos p95", "pos max", "ang mean", "ang std", "ang p95",
+            "ang max"]
+    return table(head, rows, right=list(range(3, 15)))
+
+
+def targets(by_way: dict[str, list[PartStats]]) -> list[list[str]]:
+    """The issue's bars, each [target, measured, PASS | FAIL | n/a]."""
+    rows: list[list[str]] = []
+    on, oracle, off = by_way.get("on"), by_way.get("oracle"), by_way.get("off")
+
+    def verdict(ok: bool) -> str:
+        return "PASS" if ok else "FAIL"
+
+    if on is not None:
+        rate = overall_rate(on)
+        rows.append([f"on: >= {ON_MIN_RATE} % of all placements within tolerance",
+                     f"{rate:.2f} %", verdict(rate >= ON_MIN_RATE)])
+    if on is not None and oracle is not None:
+        gap = overall_rate(oracle) - overall_rate(on)
+        rows.append([f"on: within {ON_MAX_GAP} pp of the oracle's rate",
+                     f"{overall_rate(on):.2f} vs {overall_rate(oracle):.2f} % "
+                     f"({gap:+.2f} pp below)", verdict(gap <= ON_MAX_GAP)])
+        for a, b in zip(on, oracle):
+            ratio = a.pos[1] / b.pos[1] if b.pos[1] > 0 else math.nan
+            rows.append([f"on: {a.part} position std <= {STD_RATIO}x the oracle's",
+                         f"{_f(a.pos[1])} / {_f(b.pos[1])} mm = {ratio:.2f}x",
+                         verdict(ratio <= STD_RATIO)])
+    if off is not None:
+        tight = [s for s in off if s.tolerance is not None and s.tolerance <= TIGHT_TOLERANCE]
+        for s in tight:
+            rows.append([f"off: tight part {s.part} (+-{s.tolerance / MM:g} mm) fails "
+                         f"(success < {OFF_TIGHT_MAX_RATE:g} %)", f"{s.rate:.2f} %",
+                         verdict(s.rate < OFF_TIGHT_MAX_RATE)])
+    return rows
+
+
+def failures(records: list[RunRecord]) -> list[str]:
+    """The runs that did not end normally, grouped by way, status and reason (numbers
+    blanked so that like reasons group), with their seeds."""
+    groups: dict[tuple[str, str, str], list[RunRecord]] = {}
+    for r in records:
+        if r.status == "ok":
+            continue
+        first = r.reason.splitlines()[0] if r.reason else ""
+        key = (r.way, r.status, re.sub(r"-?\d+(\.\d+)?(e-?\d+)?", "#", first))
+        groups.setdefault(key, []).append(r)
+    out = []
+    def order(kv: tuple[tuple[str, str, str], list[RunRecord]]) -> tuple[int, int]:
+        way = kv[0][0]
+        return (WAYS.index(way) if way in WAYS else len(WAYS), -len(kv[1]))
+
+    for (way, status, _), rs in sorted(groups.items(), key=order):
+        seeds = ", ".join(str(r.seed) for r in rs[:12]) + (", ..." if len(rs) > 12 else "")
+        out.append(f"  {way}: {status}: {len(rs)} run(s) (seeds {seeds}); e.g. seed "
+                   f"{rs[0].seed}: {rs[0].reason.strip()}")
+    return out
+
+
+# ---- main --------------------------------------------------------------------------------
+def _machine() -> str:
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else math.nan
+    return (f"machine: {platform.processor() or platform.machine()} ({os.cpu_count()} CPUs), "
+            f"python {platform.python_version()}, numpy {np.__version__}; load average "
+            f"{load:.1f} at the start")
+
+
+def _section(spec: CellSpec) -> str:
+    """The error model the cells are drawn from (the cell file's units: mm, deg)."""
+    sim = spec.simulation if isinstance(spec.simulation, Mapping) else {}
+    parts = []
+    for key in ("robot", "tools", "parts", "references"):
+        if isinstance(sim.get(key), Mapping):
+            parts.append(f"{key}: " + ", ".join(f"{k} {v}" for k, v in sim[key].items()))
+    return (f"cell {spec.name} ({os.path.relpath(spec.source, ROOT)}), its simulation section "
+            f"as shipped: repeatability {spec.robot.repeatability / MM:g} mm; "
+            + "; ".join(parts))
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--seeds", type=int, default=DEFAULT_SEEDS,
+                    help=f"number of virtual cells (default {DEFAULT_SEEDS})")
+    ap.add_argument("--first-seed", type=int, default=0, help="the first seed (default 0)")
+    ap.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1),
+                    help="worker processes (default 2)")
+    ap.add_argument("--quick", action="store_true", help=f"{QUICK_SEEDS} seeds")
+    ap.add_argument("--ways", nargs="+", choices=WAYS, default=list(WAYS),
+                    help="which ways to run (default all three)")
+    ap.add_argument("--oracle-without-noise", action="store_true",
+                    help="a check of the oracle: its cells' repeatability noise set to 0 "
+                    "(every oracle error should then be ~0)")
+    ap.add_argument("--json", help="write every run's record here")
+    args = ap.parse_args(argv)
+    if args.quick:
+        args.seeds = QUICK_SEEDS
+    if args.seeds < 1 or args.first_seed < 0 or args.jobs < 1:
+        ap.error("--seeds and --jobs must be >= 1, --first-seed >= 0")
+    seeds = list(range(args.first_seed, args.first_seed + args.seeds))
+    ways = [w for w in WAYS if w in args.ways]
+    print(_machine())
+    spec = _spec(_script(ways[0]))
+    print(_section(spec))
+    for way in ways:
+        note = ""
+        if way == "oracle":
+            note = "  (planned with the true cell: benchmarks/assembly_oracle.py)"
+            if args.oracle_without_noise:
+                note += "; REPEATABILITY NOISE OFF (--oracle-without-noise)"
+        print(f"  {way:6} {os.path.relpath(TASKS[way], ROOT)}{note}")
+    print(f"{len(seeds)} seeds ({seeds[0]}..{seeds[-1]}) x {len(ways)} way(s) = "
+          f"{len(seeds) * len(ways)} runs on {args.jobs} worker(s)\n", flush=True)
+
+    items = [(way, seed, args.oracle_without_noise) for seed in seeds for way in ways]
+    t0 = time.perf_counter()
+    records: list[RunRecord] = []
+    step = max(1, len(items) // 20)
+
+    def progress(r: RunRecord) -> None:
+        records.append(r)
+        n = len(records)
+        if r.status != "ok":
+            print(f"  seed {r.seed} {r.way}: {r.status}: {r.reason.splitlines()[0][:160]}",
+                  flush=True)
+        if n % step == 0 or n == len(items):
+            elapsed = time.perf_counter() - t0
+            eta = elapsed / n * (len(items) - n)
+            print(f"[{n:>{len(str(len(items)))}}/{len(items)}] {elapsed / 60:5.1f} min, "
+                  f"about {eta / 60:.1f} min to go", flush=True)
+
+    if args.jobs > 1:
+        with Pool(args.jobs) as pool:
+            for r in pool.imap_unordered(run_one, items):
+                progress(r)
+    else:
+        for item in items:
+            progress(run_one(item))
+    wall = time.perf_counter() - t0
+    records.sort(key=lambda r: (WAYS.index(r.way), r.seed))
+
+    holes = {n: f for n, f in spec.frames.items() if f.kind == "target" and "part" in f.attrs}
+    placed = [s.part for s in _script(ways[0]).steps if isinstance(s, Place)]
+    parts = [(f.attrs["part"], n, f.attrs.get("tolerance", {}).get("position"))
+             for n, f in holes.items() if f.attrs["part"] in placed]
+    by_way = {w: part_stats([r for r in records if r.way == w], parts) for w in ways}
+
+    print("\nplacement errors: position |(dx, dy)| in the hole's axes [mm], |angle| about the "
+          "hole's Z [deg]; success = met / runs (not placed = failure); mean, std (ddof 0), "
+          "p95, max over the placed parts")
+    print(stats_table(by_way))
+    print("\ntargets (issue 5):")
+    bars = targets(by_way)
+    print(table(["target", "measured", ""], bars) if bars else
+          "  none applies to the ways run (--ways)")
+    for way in ways:
+        rs = [r for r in records if r.way == way]
+        counts = Counter(r.status for r in rs)
+        summary = ", ".join(f"{k} {v}" for k, v in sorted(counts.items()))
+        executed = np.array([r.executed_s for r in rs if r.status == "ok"])
+        line = f"\n{way}: runs {len(rs)}: {summary}; computer time per run mean " \
+               f"{np.mean([r.wall_s for r in rs]):.2f} s"
+        if len(executed):
+            line += f"; executed cycle time mean {executed.mean():.1f} s"
+        print(line)
+        if way == "on":
+            cal = np.array([r.calibration_s for r in rs if r.status == "ok"])
+            if len(cal):
+                print(f"on: calibration motion time (the calibrate steps, completed runs): mean "
+                      f"{cal.mean():.1f} s, min {cal.min():.1f} s, max {cal.max():.1f} s")
+    bad = failures(records)
+    if bad:
+        print("\nruns that did not complete (their unplaced parts counted as failures):")
+        print("\n".join(bad))
+    work = sum(r.wall_s for r in records)
+    print(f"\nwall time {wall / 60:.1f} min ({wall:.0f} s) with {args.jobs} worker(s), "
+          f"{work:.0f} s of work")
+    if args.json:
+        Path(args.json).write_text(json.dumps([asdict(r) for r in records], indent=1),
+                                   encoding="utf-8")
+        print(f"wrote {args.json}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
