@@ -44,7 +44,7 @@ Options (-o KEY=VALUE, the same as a task's calibrate step; lengths mm, angles d
               mode (3d | 2d), sigma (0.1 mm), k_sigma (5), max_rotation (15), max_shift (5 mm)
   local_map:  region (required), features (those in its footprint, not on parts), camera,
               turns ([0, -60, -120] deg), repeats (3), holdout ([]), models (all), lever (true),
-              search (3 mm), speed (50%), max_std {xy}, max_change {xy, theta}, max_residual
+              search (8 mm), speed (50%), max_std {xy}, max_change {xy, theta}, max_residual
 """
 
 

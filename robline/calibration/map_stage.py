@@ -13,8 +13,8 @@ there. A (feature, yaw) the arm cannot reach is skipped (listed in
 the correction); a feature with no reachable yaw, too few features, or a set that no model
 can be fitted to is refused before any motion, and every move is collision-checked first.
 
-The camera finds each dot within `search` of the image centre (v, [m] in its vision frame:
-a part's fiducial nearer the view's edge does not count); `map_result` fits the candidate
+The camera takes the dot nearest the image centre, within `search` of it (v, [m] in its
+vision frame; another dot in view, a part's fiducial, does not count); `map_result` fits the candidate
 models to the features not held out (`holdout`), picks one by leave-one-feature-out, scores
 it on the held-out features, gates it and returns the correction: no frame moves; the
 region's model (JSON, `LocalMap.to_json` plus the branch, the flange domain mapped and the
@@ -40,14 +40,14 @@ from robline.geometry import se3
 from robline.geometry.units import UnitError, to_si
 from robline.plan.targets import in_footprint, lift, tcf_on_target
 from robline.robot.ik import Configuration
-from robline.sensors.camera import CameraError, CameraModel, find_dot_near
+from robline.sensors.camera import CameraError, CameraModel, find_dot_nearest
 
 STAGE = "local_map"
 OPTIONS = ("region", "features", "camera", "turns", "repeats", "holdout", "models", "lever",
            "branch", "search", "speed", "max_std", "max_change", "max_residual")
 DEFAULT_TURNS = (0.0, math.radians(-60.0), math.radians(-120.0))
 DEFAULT_REPEATS = 3
-SEARCH = 5e-3  #: the dot is looked for this far around the image centre [m]
+SEARCH = 8e-3  #: the nearest dot farther than this from the image centre is refused [m]
 
 
 @dataclass(frozen=True)
@@ -296,8 +296,12 @@ class LocalMapStage(CalibrationStage):
         for k in s.looks:
             what = f"the camera over {k.feature!r} at {math.degrees(k.turn):g} deg"
             mover.go(k.q, what)
-            try:
-                m = find_dot_near(camera.capture(), s.model.centre_px, s.search_px)
+            try:  # the dot nearest the centre; one farther than `search` is not the feature
+                m = find_dot_nearest(camera.capture(), s.model.centre_px)
+                off = math.hypot(m.x_px - s.model.centre_px[0], m.y_px - s.model.centre_px[1])
+                if off > s.search_px:
+                    raise CameraError(f"the nearest dot is {off:.0f} px from the image centre, "
+                                      f"beyond the search radius of {s.search_px} px")
             except CameraError as exc:
                 mover.go(s.q_retract, "the retract")
                 raise CalibrationError(f"{STAGE}: feature {k.feature!r} (yaw "
