@@ -16,6 +16,7 @@ from robline.calibration.stage import CalibrationError
 from robline.errors import RoblineError
 from robline.geometry import se3
 from robline.trajectory.joint import plan_joint_move
+from robline.trajectory.line import plan_line_move
 
 #: default speed scale of a stage's joint moves (of the cell's joint limits) [-]
 SPEED_SCALE = 0.5
@@ -99,9 +100,32 @@ def extra_turns(extra: int, spread: float, angle: float) -> list[tuple[float, fl
              GOLDEN_ANGLE * k) for k in range(extra)]
 
 
+def guarded_touch(mover: "Mover", tool: str, T_top: np.ndarray, T_bottom: np.ndarray,
+                  speed: float, what: str, hint: str) -> np.ndarray:
+    """A guarded straight line of `tool`'s TCF from `T_top` down to `T_bottom` at `speed`
+    [m/s] until it touches (`Controller.touch`); the joints at the trip [rad | m]. A stop,
+    no contact (`hint` says what to do) or a fault is a CalibrationError naming `what`."""
+    robot, ctrl = mover.robot, mover.controller
+    try:
+        line = plan_line_move(robot.solver, T_top, T_bottom, robot.T_e_tcf(tool), ctrl.joints(),
+                              robot.robot.limits, speed)
+        hit = ctrl.touch(line, tool)
+    except RoblineError as exc:
+        raise CalibrationError(f"{what}: {exc}; nothing was changed") from None
+    mover.motion_time += hit.duration
+    if hit.stopped:
+        raise CalibrationError(f"stopped during {what}; nothing was changed")
+    if not hit.contact:
+        raise CalibrationError(f"{what} found no surface within the "
+                               f"{np.linalg.norm(T_top[:3, 3] - T_bottom[:3, 3]) * 1e3:.1f} mm "
+                               f"searched: {hint}; nothing was changed")
+    return np.asarray(hit.q, dtype=float)
+
+
 def angle_of(R: np.ndarray) -> float:
     """The rotation about Z of a rotation whose Z axis is (anti)parallel to Z [rad]."""
     return math.atan2(float(R[1, 0]), float(R[0, 0]))
 
 
-__all__ = ["APPROACH", "GOLDEN_ANGLE", "Mover", "check_chain", "check_turn", "extra_turns", "SPEED_SCALE", "angle_of", "solve", "turn_about"]
+__all__ = ["APPROACH", "GOLDEN_ANGLE", "Mover", "check_chain", "check_turn", "extra_turns",
+           "guarded_touch", "SPEED_SCALE", "angle_of", "solve", "turn_about"]

@@ -29,7 +29,8 @@ from typing import Any
 
 import numpy as np
 
-from robline.calibration.moves import APPROACH, SPEED_SCALE, Mover, check_chain, solve
+from robline.calibration.moves import (APPROACH, SPEED_SCALE, Mover, check_chain, guarded_touch,
+                                      solve)
 from robline.calibration.options import StageOptions
 from robline.calibration.rigid_math import (K_SIGMA, MAX_ROTATION, RigidMeasurement, observability,
                                             solve_rigid_2d, solve_rigid_3d)
@@ -40,7 +41,6 @@ from robline.plan.compensation import Compensator
 from robline.plan.local_map import perturb, predict
 from robline.plan.targets import lift, tcf_on_target
 from robline.sensors.camera import CameraError, CameraModel, find_dot_nearest
-from robline.trajectory.line import plan_line_move
 
 OPTIONS = ("frame", "features", "camera", "touch", "mode", "looks", "sigma", "k_sigma",
            "max_rotation", "max_shift", "clearance", "overtravel", "touch_speed", "speed")
@@ -222,23 +222,11 @@ class RigidBodyStage(CalibrationStage):
                             else 0.0}
             if f.q_top is not None:
                 mover.go(f.q_top, f"the touch-off above {f.name!r}")
-                try:
-                    line = plan_line_move(robot.solver, f.T_top, f.T_bottom,
-                                          robot.T_e_tcf(s.touch), ctrl.joints(),
-                                          robot.robot.limits, s.touch_speed)
-                    hit = ctrl.touch(line, s.touch)
-                except RoblineError as exc:
-                    raise CalibrationError(f"rigid_body: touch-off on {f.name!r}: {exc}; "
-                                           "nothing was changed") from None
-                mover.motion_time += hit.duration
-                if hit.stopped:
-                    raise CalibrationError(f"rigid_body: stopped during the touch-off on "
-                                           f"{f.name!r}; nothing was changed")
-                if not hit.contact:
-                    raise CalibrationError(f"rigid_body: the touch-off on {f.name!r} found no "
-                                           "surface: the board is lower than the database "
-                                           "says by more than the overtravel; nothing changed")
-                p_t = robot.fk_tcf(hit.q, s.touch)[:3, 3]
+                q_hit = guarded_touch(mover, s.touch, f.T_top, f.T_bottom, s.touch_speed,
+                                      f"rigid_body: the touch-off on {f.name!r}",
+                                      "the board is lower than the database says by more "
+                                      "than the overtravel")
+                p_t = robot.fk_tcf(q_hit, s.touch)[:3, 3]
                 seen[f.name]["dz"] = float(f.T_m_M[:3, 2] @ (p_t - f.T_m_M[:3, 3]))
                 mover.go(f.q_top, f"the touch-off above {f.name!r}")
         mover.go(s.q_retract, "the retract")

@@ -29,7 +29,8 @@ import numpy as np
 
 from robline.calibration.camera_stage import previous_dot
 from robline.calibration.focus import blur_measure, symmetry_centre
-from robline.calibration.moves import APPROACH, SPEED_SCALE, Mover, check_chain, solve
+from robline.calibration.moves import (APPROACH, SPEED_SCALE, Mover, check_chain, guarded_touch,
+                                      solve)
 from robline.calibration.options import StageOptions
 from robline.calibration.stage import CalibrationError, CalibrationStage, Correction, StageContext
 from robline.calibration.tcf_math import population_stats
@@ -214,26 +215,11 @@ def _check_moves(context: StageContext, s: ZSetup) -> None:
 def _touch_offs(s: ZSetup, robot: Any, ctrl: Any, mover: Mover) -> list[float]:
     """`repeats` guarded moves onto the surface: the flange height at each trip [m]."""
     heights = []
-    T_e_tool = robot.T_e_tcf(s.tool)
     mover.go(s.q_top, "the touch-off start")
     for k in range(s.repeats):
-        try:
-            line = plan_line_move(robot.solver, s.T_top, s.T_bottom, T_e_tool, ctrl.joints(),
-                                  robot.robot.limits, s.touch_speed)
-            hit = ctrl.touch(line, s.tool)
-        except RoblineError as exc:
-            raise CalibrationError(f"tcf_z: touch-off {k + 1}: {exc}; nothing was "
-                                   "changed") from None
-        mover.motion_time += hit.duration
-        if hit.stopped:
-            raise CalibrationError(f"tcf_z: stopped during touch-off {k + 1}; nothing was "
-                                   "changed")
-        if not hit.contact:
-            raise CalibrationError(
-                f"tcf_z: touch-off {k + 1} found no surface within the "
-                f"{np.linalg.norm(s.T_top[:3, 3] - s.T_bottom[:3, 3]) * 1e3:.1f} mm "
-                "searched: raise `overtravel`; nothing was changed")
-        heights.append(float(s.normal @ (robot.robot.fk(hit.q)[:3, 3] - s.p_surface)))
+        q = guarded_touch(mover, s.tool, s.T_top, s.T_bottom, s.touch_speed,
+                          f"tcf_z: touch-off {k + 1}", "raise `overtravel`")
+        heights.append(float(s.normal @ (robot.robot.fk(q)[:3, 3] - s.p_surface)))
         mover.go(s.q_top, "the touch-off start")
     return heights
 
