@@ -28,10 +28,11 @@ from robline.calibration.stage import CalibrationError, Correction
 if TYPE_CHECKING:
     from robline.calibration.map_stage import MapSetup
 
-#: repeat scatter well above the robot's repeatability; corrections a robot 0.5 mm off over
-#: 150 mm (and a board placed to a few mm) can need; a held-out RMS miss only a gross
-#: fault gives (the map's own on the virtual SCARA: about 0.01 mm)
-DEFAULT_GATES = Gates(std_xy=0.03e-3, std_theta=math.radians(1.0), change_xy=5.0e-3,
+#: repeat scatter well above the robot's repeatability; corrections as large as the camera
+#: could have seen at all (its search radius, 8 mm: an uncompensated robot's error in a
+#: region reaches 6 mm in the tails, seed 60 of the Monte Carlo); a held-out RMS miss only
+#: a gross fault gives (the map's own on the virtual SCARA: about 0.01 mm)
+DEFAULT_GATES = Gates(std_xy=0.03e-3, std_theta=math.radians(1.0), change_xy=8.0e-3,
                       change_theta=math.radians(1.0), residual=0.05e-3)
 
 
