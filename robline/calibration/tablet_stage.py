@@ -170,6 +170,13 @@ def plan_tablet(options: dict[str, Any], context: StageContext) -> TabletSetup:
                        q_retract, configs)
 
 
+def _check_moves(context: StageContext, setup: TabletSetup) -> None:
+    """Collision-check every planned move from `context.q`."""
+    check_chain(context, [(setup.q_approach, "the approach above the tablet")]
+                + [(c.q, f"configuration {c.role}") for c in setup.configs]
+                + [(setup.q_retract, "the retract above the tablet")], setup.speed)
+
+
 class TabletTcfStage(CalibrationStage):
     """The tablet TCF stage (module docstring)."""
 
@@ -177,17 +184,15 @@ class TabletTcfStage(CalibrationStage):
 
     def check(self, options: dict[str, Any], context: StageContext) -> np.ndarray:
         setup = plan_tablet(options, context)
-        check_chain(context, [(setup.q_approach, "the approach above the tablet")]
-                    + [(c.q, f"configuration {c.role}") for c in setup.configs]
-                    + [(setup.q_retract, "the retract above the tablet")], setup.speed)
+        _check_moves(context, setup)
         return setup.q_retract
 
     def run(self, options: dict[str, Any], context: StageContext) -> Correction:
         if context.controller is None:
             raise CalibrationError("tablet_tcf: running needs a controller")
         t_start = time.perf_counter()
-        setup = plan_tablet(options, context)
-        self.check(options, context)
+        setup = plan_tablet(options, context)  # planned once, checked before any motion
+        _check_moves(context, setup)
         robot, ctrl = context.robot, context.controller
         try:
             tablet = ctrl.sensor(setup.tablet)
