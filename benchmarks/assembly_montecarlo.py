@@ -10,14 +10,14 @@ draws it. Every way runs on the same seeds, so the comparison is paired: the sam
 (robot, tools, parts) and the same repeatability stream (its draws fall on different
 motions when the ways move differently).
 
-- **off**: `tasks/assembly.yaml` (no calibration) on a fresh database of the cell, as
+- **off**: `tasks/assembly_uncalibrated.yaml` (no calibration) on a fresh database of the cell, as
   `robline run` runs it: `Job(script, db)`, the virtual cell started at `start_joints`,
   `job.run(cell)`.
-- **on**: `tasks/assembly_calibrated.yaml` the same way: whatever calibration stages that
+- **on**: `tasks/assembly.yaml` the same way: whatever calibration stages that
   file holds, then the assembly. A run whose check, calibration (refused or failed) or any
   later step fails places nothing more: its unplaced parts count as failures, and the runs
   are also counted separately with their reasons.
-- **oracle**: `tasks/assembly.yaml` planned with the TRUE cell (`benchmarks/assembly_oracle.py`
+- **oracle**: `tasks/assembly_uncalibrated.yaml` planned with the TRUE cell (`benchmarks/assembly_oracle.py`
   has the details): the true frames (parts as delivered, the tools' true TCFs) written into
   a fresh database, and the true robot kinematics (the true Pinocchio model, its joint
   offsets folded into the joint placements) with an IK for what a 4-axis robot controls
@@ -82,9 +82,9 @@ from robline.task import parse_task  # noqa: E402
 from robline.task.steps import Calibrate, Place, TaskScript  # noqa: E402
 
 WAYS = ("off", "on", "oracle")
-TASKS = {"off": ROOT / "tasks" / "assembly.yaml",
-         "on": ROOT / "tasks" / "assembly_calibrated.yaml",
-         "oracle": ROOT / "tasks" / "assembly.yaml"}
+TASKS = {"off": ROOT / "tasks" / "assembly_uncalibrated.yaml",
+         "on": ROOT / "tasks" / "assembly.yaml",
+         "oracle": ROOT / "tasks" / "assembly_uncalibrated.yaml"}
 DEFAULT_SEEDS = 200
 QUICK_SEEDS = 10
 #: the issue's bars

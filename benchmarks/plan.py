@@ -1,6 +1,6 @@
 """Planning benchmark: parse, plan and check a whole task (no execution), with its cost split.
 
-    .venv/bin/python benchmarks/plan.py [--task tasks/assembly.yaml] [--repeat 20] [--dt 0.004]
+    .venv/bin/python benchmarks/plan.py [--task tasks/assembly_uncalibrated.yaml] [--repeat 20] [--dt 0.004]
                                         [--mapped]
 
 After imports and one warm-up, it repeats: (cold) parse the task and build the
@@ -60,7 +60,7 @@ def script_tool(job: Job) -> str:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--task", default=str(ROOT / "tasks" / "assembly.yaml"))
+    ap.add_argument("--task", default=str(ROOT / "tasks" / "assembly_uncalibrated.yaml"))
     ap.add_argument("--repeat", type=int, default=20)
     ap.add_argument("--dt", type=float, default=None, help="sample period [s] (default: robline's)")
     ap.add_argument("--mapped", action="store_true", help="map every region first (synthetic)")

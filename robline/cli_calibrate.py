@@ -243,6 +243,14 @@ def map_report(data: dict[str, Any]) -> list[str]:
     if data.get("tcf"):
         lines.append("camera lever correction in this region: " + "; ".join(
             f"{k} x {v[0] * TO_MM:+.4f} y {v[1] * TO_MM:+.4f} mm" for k, v in data["tcf"].items()))
+    tilt = data.get("tilt") or {}
+    lines.append(
+        f"quill tilt ({'constant' if tilt['degree'] == 0 else 'affine'}, from raised features "
+        f"{', '.join(tilt['raised'])}): {tilt['min'] * 1e3:.3f}..{tilt['max'] * 1e3:.3f} mrad "
+        f"over the looks, i.e. {tilt['mean'] * 0.020 * TO_MM:.4f} mm sideways per 20 mm of "
+        f"height above the board" if tilt else
+        "no tilt term: no feature raised above the board (a part located by its top face "
+        "carries its height times the quill's tilt)")
     lines.append(f"largest correction {mm(data['change'][0])} mm, "
                  f"{data['change'][1] * TO_DEG:.4f} deg; gates passed: "
                  + "; ".join(data.get("gates", [])))

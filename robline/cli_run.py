@@ -188,7 +188,7 @@ def _signals(job: Job, controller) -> Iterator[None]:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from robline.sim import VirtualCell, placement_report
+    from robline.sim import VirtualCell, placement_report, robot_errors
 
     if args.seed is not None and args.seed < 0:
         raise RoblineError(f"--seed is a whole number >= 0, found {args.seed}")
@@ -209,12 +209,18 @@ def _run(args: argparse.Namespace) -> int:
         with _signals(job, cell):
             result = job.run(cell, progress=lambda msg: print(msg, flush=True))
         placements = placement_report(cell)
+        errors = robot_errors(cell, job.robot, db.snapshot())
         report = _report(script, result, placements, args)
+        report["robot_errors"] = [{"target": r.target, "region": r.region,
+                                   "off_mm_mm_deg": _mm_deg(r.off), "on_mm_mm_deg": _mm_deg(r.on)}
+                                  for r in errors]
     if not result.plan.ok:
         _print_errors(result.plan.errors)
         print(f"{args.task}: {len(result.plan.errors)} problem(s); nothing moved", file=sys.stderr)
         return 2
     _print_run(result, placements, _placed_parts(script))
+    if errors:
+        print("\n" + "\n".join(table_iii_lines(errors)))
     try:
         if args.report:
             Path(args.report).write_text(json.dumps(report, indent=2), encoding="utf-8")
@@ -230,6 +236,31 @@ def _run(args: argparse.Namespace) -> int:
     met = all(p.met for p in placements if p.placed) and all(p.placed for p in placements
                                                              if p.part in _placed_parts(script))
     return 0 if result.ok and met else 1
+
+
+def _mm_deg(e: tuple[float, float, float]) -> list[float]:
+    return [e[0] / MM, e[1] / MM, e[2] / DEG]
+
+
+def table_iii_lines(errors) -> list[str]:
+    """The paper's Table III: the robot's error at the job's contact configurations by
+    region, local compensation off and on (worst |Δ|, mean |Δ|, std of Δ)."""
+    from robline.sim import table_iii
+
+    rows = []
+    for region, ways in table_iii(errors).items():
+        for way in ("off", "on"):
+            st = ways[way]
+            for what, v in (("worst", st.worst), ("average", st.average), ("std", st.std)):
+                rows.append([region if way == "off" and what == "worst" else "",
+                             way if what == "worst" else "", what, f"{v[0] / MM:.4f}",
+                             f"{v[1] / MM:.4f}", f"{v[2] / DEG:.4f}"])
+    n = len(errors)
+    head = (f"robot error at {n} configurations (Table III): the camera commanded onto each "
+            "target in a region, the true camera against the goal (none is a mapping feature), "
+            "no repeatability noise:")
+    return [head, table(["region", "compensation", "", "dX [mm]", "dY [mm]", "dtheta [deg]"],
+                        rows, right=[3, 4, 5])]
 
 
 def _placed_parts(script: TaskScript) -> set[str]:

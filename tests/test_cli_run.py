@@ -6,6 +6,7 @@ import json
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from robline.cli import main
@@ -31,7 +32,7 @@ def set_in_cell(root: Path, old: str, new: str) -> None:
 def test_run_on_an_ideal_cell_meets_every_tolerance(cell_copy: Path, capsys) -> None:
     set_in_cell(cell_copy, "  ideal: false", "  ideal: true ")
     report, csv = cell_copy / "r.json", cell_copy / "r.csv"
-    assert main(["run", str(cell_copy / "tasks" / "assembly.yaml"), "--report", str(report),
+    assert main(["run", str(cell_copy / "tasks" / "assembly_uncalibrated.yaml"), "--report", str(report),
                  "--trajectory", str(csv)]) == 0
     data = json.loads(report.read_text())
     assert data["ok"] and len(data["placements"]) == 6
@@ -43,9 +44,26 @@ def test_run_on_an_ideal_cell_meets_every_tolerance(cell_copy: Path, capsys) -> 
 
 
 def test_run_with_errors_is_the_compensation_off_baseline(capsys) -> None:
-    assert main(["run", str(ROOT / "tasks" / "assembly.yaml"), "--seed", "2"]) == 1
+    assert main(["run", str(ROOT / "tasks" / "assembly_uncalibrated.yaml"), "--seed", "2"]) == 1
     out = capsys.readouterr().out
     assert "MISSED" in out and "virtual cell seed 2" in out
+
+
+def test_the_calibrated_assembly_meets_every_tolerance(tmp_path: Path, capsys) -> None:
+    """The main job (README): calibrate, map, locate, assemble; default seed, exit 0."""
+    report = tmp_path / "r.json"
+    assert main(["run", str(ROOT / "tasks" / "assembly.yaml"), "--report", str(report)]) == 0
+    out = capsys.readouterr().out
+    assert "6 of 6 placed parts within tolerance" in out and "Table III" in out
+    data = json.loads(report.read_text())
+    assert data["ok"] and all(p["met"] for p in data["placements"])
+    rows = data["robot_errors"]
+    assert len(rows) == 12 and {r["region"] for r in rows} == {"p_region", "a_region"}
+    for r in rows:  # compensation on: within the issue's held-out bar at every one
+        off, on = np.hypot(*r["off_mm_mm_deg"][:2]), np.hypot(*r["on_mm_mm_deg"][:2])
+        assert on < 0.045 < 0.1 < off, r
+    maps = [c for s in data["steps"] for c in s["calibrations"] if c["stage"] == "local_map"]
+    assert maps[0]["data"]["tilt"]["degree"] == 1 and not maps[1]["data"]["tilt"]
 
 
 def test_bad_simulation_key_is_located_before_anything_runs(cell_copy: Path, capsys) -> None:

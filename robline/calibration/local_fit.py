@@ -8,7 +8,15 @@ three), so a field the model can represent is recovered exactly from exact readi
 Candidates (`CANDIDATES`; parameters with `lever` on, which adds eps (2) and drops the
 constant of dtheta (1)): in x, y: constant (3; 4), translation_affine (7; 8: dtheta has
 no other term than its constant), affine (9; 10), quadratic (15; 16), cubic (23; 24); in the
-joints: joint_affine (9; 10), joint_quadratic (15; 16), joint_cubic (23; 24).
+joints: joint_harmonic (7; 8: eq. 5 of `robline.plan.local_map`, the SCARA's own error
+form, dtheta constant), joint_affine (9; 10), joint_quadratic (15; 16), joint_cubic (23; 24).
+
+Tilt (eq. 4): readings of features raised above the map's plane (`RAISED`: beyond the
+camera's depth of field, a dot on a gauge post) add (z - z0) (tx, ty)(u) to eq. (3), fitted
+with the rest: constant with one or two raised features, affine in u with three or more
+that span the region (`tilt_degree`). Raised features are never held out in the folds
+below (each determines the tilt where it stands; the planar candidates are scored on the
+board's own features).
 
 Selection (`select`): leave-one-feature-out, every reading of a feature (all its yaws and
 repeats) held out together; the score of a candidate is the RMS of the held-out misses
@@ -28,26 +36,29 @@ from dataclasses import dataclass
 import numpy as np
 
 from robline.plan.local_map import (ARM_JOINTS, SCALES, LocalMap, LocalMapError, as_map,
-                                           basis)
+                                    basis, xy_design, xy_terms)
 
 #: candidate name -> (coordinates, xy_degree, theta_degree), simplest first within each kind
 CANDIDATES: dict[str, tuple[str, int, int]] = {
     "constant": ("xy", 0, 0), "translation_affine": ("xy", 1, 0), "affine": ("xy", 1, 1),
-    "quadratic": ("xy", 2, 1), "cubic": ("xy", 3, 1), "joint_affine": ("joints", 1, 1),
-    "joint_quadratic": ("joints", 2, 1), "joint_cubic": ("joints", 3, 1),
+    "quadratic": ("xy", 2, 1), "cubic": ("xy", 3, 1), "joint_harmonic": ("harmonic", 1, 0),
+    "joint_affine": ("joints", 1, 1), "joint_quadratic": ("joints", 2, 1),
+    "joint_cubic": ("joints", 3, 1),
 }
 REDUNDANCY = 3  #: equations beyond the parameter count every fold must keep
 MAX_CONDITION = 1e8  #: largest condition number of an accepted (scaled) design
 GN_ITERATIONS = 8  #: Gauss-Newton iterations at most
 GN_TOL = 1e-15  #: stop when the largest step is below this [m | rad]
+RAISED = 2e-3  #: a feature this far [m] above (or below) the map's plane is a raised one
 
 
 @dataclass(frozen=True)
 class Readings:
     """Eq. (3)'s data, one row per reading: flange positions `p`, lever arms `a`, the
     flange's X and Y axes in the base plane `ex`, `ey` (each (N, 2)), misses `r` (N, 2)
-    [m], the nominal joints `q` (N, nq) [rad | m] (None: xy maps only), and which feature
-    each reading is of."""
+    [m], the nominal joints `q` (N, nq) [rad | m] (None: xy maps only), which feature
+    each reading is of, and its height above the map's plane `h` (N,) [m] (eq. 4; the
+    plane `z0` [m] in the base frame)."""
 
     p: np.ndarray
     a: np.ndarray
@@ -56,13 +67,17 @@ class Readings:
     r: np.ndarray
     feature: tuple[str, ...]
     q: np.ndarray | None = None
+    h: np.ndarray | None = None
+    z0: float = 0.0
 
     @classmethod
     def of(cls, T_m_e: Sequence[np.ndarray], v: Sequence[Sequence[float]],
            p_feature: Sequence[Sequence[float]], T_e_v: np.ndarray,
-           feature: Sequence[str], q: Sequence[np.ndarray] | None = None) -> Readings:
+           feature: Sequence[str], q: Sequence[np.ndarray] | None = None,
+           z0: float | None = None) -> Readings:
         """From nominal flange poses (and their joints `q`), the dot in v (X, Y) [m] and the
-        features' positions in m [m] (the database's), with the calibrated camera TCF."""
+        features' positions in m [m] (the database's), with the calibrated camera TCF; `z0`
+        the map's plane [m] (None: the median of the features' heights)."""
         p, a, r = [], [], []
         for T, (x, y), pf in zip(T_m_e, v, p_feature):
             lever = T[:3, :3] @ (T_e_v[:3, :3] @ np.array([x, y, 0.0]) + T_e_v[:3, 3])
@@ -71,13 +86,29 @@ class Readings:
             r.append(np.asarray(pf, dtype=float)[:2] - T[:2, 3] - lever[:2])
         R = np.array([T[:2, :2] for T in T_m_e])
         qa = None if q is None else np.array(q, dtype=float)
+        z = np.array([float(pf[2]) if len(pf) > 2 else 0.0 for pf in p_feature])
+        if z0 is None:  # the median over the features (not the readings)
+            per = dict(zip(feature, z))
+            plane = float(np.median(list(per.values()))) if per else 0.0
+        else:
+            plane = float(z0)
         return cls(np.array(p), np.array(a), R[:, :, 0], R[:, :, 1], np.array(r),
-                   tuple(feature), qa)
+                   tuple(feature), qa, z - plane, plane)
 
     def subset(self, keep: np.ndarray) -> Readings:
         return Readings(self.p[keep], self.a[keep], self.ex[keep], self.ey[keep], self.r[keep],
                         tuple(f for f, k in zip(self.feature, keep) if k),
-                        None if self.q is None else self.q[keep])
+                        None if self.q is None else self.q[keep], self.heights[keep], self.z0)
+
+    @property
+    def heights(self) -> np.ndarray:
+        """h (N,) [m]: each reading's feature above the map's plane."""
+        return np.zeros(len(self.feature)) if self.h is None else self.h
+
+    def raised(self) -> list[str]:
+        """The features raised above (or below) the plane by more than `RAISED`."""
+        return list(dict.fromkeys(f for f, h in zip(self.feature, self.heights)
+                                  if abs(h) > RAISED))
 
     def coords(self, coordinates: str) -> np.ndarray:
         """The readings' coordinates (N, 2) for `coordinates` ('xy' | 'joints')."""
@@ -91,9 +122,25 @@ class Readings:
         return len(self.feature)
 
 
+def tilt_degree(d: Readings, coordinates: str) -> int:
+    """The tilt term the raised features determine: -1 none, 0 constant, 1 affine (three
+    or more raised features whose mean coordinates span the plane)."""
+    raised = d.raised()
+    if not raised:
+        return -1
+    if len(raised) < 3:
+        return 0
+    s = d.coords(coordinates) / SCALES[coordinates]
+    mean = np.array([s[[g == f for g in d.feature]].mean(axis=0) for f in raised])
+    X = np.column_stack([np.ones(len(raised)), mean - mean.mean(axis=0)])
+    return 1 if np.linalg.cond(X) < 1e3 else 0
+
+
 def _predicted(lm: LocalMap, d: Readings, camera: str | None) -> np.ndarray:
-    """Eq. (3)'s right side for the readings (N, 2) [m]."""
-    dl = lm.delta(d.coords(lm.coordinates))
+    """Eq. (3)'s right side, with eq. (4), for the readings (N, 2) [m]."""
+    s = d.coords(lm.coordinates)
+    dl = lm.delta(s)
+    dl[:, :2] += (d.heights + d.z0 - lm.height)[:, None] * lm.tilt(s)
     eps = lm.tcf.get(camera or "", (0.0, 0.0))
     lever = d.a + eps[0] * d.ex + eps[1] * d.ey
     c, s = np.cos(dl[:, 2]), np.sin(dl[:, 2])
@@ -109,47 +156,55 @@ def misses(model: LocalMap, d: Readings, camera: str | None = None) -> np.ndarra
     return np.linalg.norm(d.r - _predicted(lm, d, camera), axis=1)
 
 
-def parameters(model: str, lever: bool) -> int:
-    _, nx, nt = CANDIDATES[model]
-    n = (nx + 1) * (nx + 2) // 2
+def parameters(model: str, lever: bool, tilt: int = -1) -> int:
+    coordinates, nx, nt = CANDIDATES[model]
+    n = xy_terms(coordinates, nx)
     m = (nt + 1) * (nt + 2) // 2 - (1 if lever else 0)
-    return 2 * n + m + (2 if lever else 0)
+    return 2 * n + m + (2 if lever else 0) + (tilt + 1) * (tilt + 2)
 
 
 def fit(d: Readings, model: str, lever: bool = True, camera: str = "camera",
-        origin: Sequence[float] | None = None) -> LocalMap:
-    """Least squares of eq. (3) for candidate `model` (linear, then Gauss-Newton); `lever`
-    fits the camera's lever correction (filed under `camera`); `origin` (default: the
-    readings' mean) in the candidate's coordinates."""
+        origin: Sequence[float] | None = None, tilt: int | None = None) -> LocalMap:
+    """Least squares of eq. (3) (with eq. 4) for candidate `model` (linear, then
+    Gauss-Newton); `lever` fits the camera's lever correction (filed under `camera`);
+    `origin` (default: the readings' mean) in the candidate's coordinates; `tilt` the tilt
+    term's degree (None: `tilt_degree`)."""
     coordinates, nx, nt = CANDIDATES[model]
     s = d.coords(coordinates)
     scale = SCALES[coordinates]
     o = np.mean(s, axis=0) if origin is None else np.asarray(origin, dtype=float)
     u = (s - o) / scale
-    B, C = basis(u, nx), basis(u, nt, not lever)
-    n, m, N = B.shape[1], C.shape[1], len(d)
-    k = parameters(model, lever)
+    nz = tilt_degree(d, coordinates) if tilt is None else tilt
+    Jx, Jy = xy_design(coordinates, s, u, nx)
+    C = basis(u, nt, not lever)
+    Tz = (d.heights[:, None] * basis(u, nz)) if nz >= 0 else np.zeros((len(d), 0))
+    n, m, N = Jx.shape[1] // 2, C.shape[1], len(d)
+    w = Tz.shape[1]
+    k = parameters(model, lever, nz)
     if 2 * N < k:
         raise LocalMapError(f"a {model} map has {k} parameters; {N} readings give only "
                             f"{2 * N} equations: map more features or yaws")
-    z = np.zeros_like(B)
+    zt = np.zeros_like(Tz)
     E = np.block([[d.ex[:, :1], d.ey[:, :1]], [d.ex[:, 1:], d.ey[:, 1:]]]) if lever else None
     c = np.zeros(k)
     ax, ay = d.a[:, 0], d.a[:, 1]
     rr = np.concatenate([d.r[:, 0], d.r[:, 1]])
     for _ in range(GN_ITERATIONS):
         th = C @ c[2 * n:2 * n + m]
-        eps = c[2 * n + m:] if lever else np.zeros(2)
+        eps = c[2 * n + m:2 * n + m + 2] if lever else np.zeros(2)
+        tx, ty = c[k - 2 * w:k - w], c[k - w:]
         lx, ly = ax + eps[0] * d.ex[:, 0] + eps[1] * d.ey[:, 0], ay + eps[0] * d.ex[:, 1] + eps[1] * d.ey[:, 1]
         cs, sn = np.cos(th), np.sin(th)
         gx, gy = -sn * lx - cs * ly, cs * lx - sn * ly  # d/dtheta of Rz(theta) lever
-        cols = [np.block([[B, z, gx[:, None] * C], [z, B, gy[:, None] * C]])]
+        cols = [np.block([[Jx, gx[:, None] * C], [Jy, gy[:, None] * C]])]
         if E is not None:  # d/d eps of Rz(theta) R eps
             cols.append(np.vstack([cs[:, None] * E[:N] - sn[:, None] * E[N:],
                                    sn[:, None] * E[:N] + cs[:, None] * E[N:]]))
+        if w:
+            cols.append(np.block([[Tz, zt], [zt, Tz]]))
         J = np.hstack(cols)
-        pred = np.concatenate([B @ c[:n] + cs * lx - sn * ly - ax,
-                               B @ c[n:2 * n] + sn * lx + cs * ly - ay])
+        pred = np.concatenate([Jx @ c[:2 * n] + Tz @ tx + cs * lx - sn * ly - ax,
+                               Jy @ c[:2 * n] + Tz @ ty + sn * lx + cs * ly - ay])
         cond = np.linalg.cond(J)
         if not cond < MAX_CONDITION:
             raise LocalMapError(f"the readings do not determine a {model} map (condition "
@@ -159,11 +214,13 @@ def fit(d: Readings, model: str, lever: bool = True, camera: str = "camera",
         c = c + step
         if np.max(np.abs(step)) < GN_TOL:
             break
-    tcf = {camera: (float(c[-2]), float(c[-1]))} if lever else {}
+    tcf = {camera: (float(c[2 * n + m]), float(c[2 * n + m + 1]))} if lever else {}
     return LocalMap(model, coordinates, nx, nt, not lever, (float(o[0]), float(o[1])),
                     float(scale), tuple(float(v) for v in c[:n]),
                     tuple(float(v) for v in c[n:2 * n]),
-                    tuple(float(v) for v in c[2 * n:2 * n + m]), tcf)
+                    tuple(float(v) for v in c[2 * n:2 * n + m]), tcf, nz, d.z0,
+                    tuple(float(v) for v in c[k - 2 * w:k - w]),
+                    tuple(float(v) for v in c[k - w:]))
 
 
 @dataclass(frozen=True)
@@ -183,11 +240,14 @@ def score(d: Readings, model: str, lever: bool = True) -> Score:
     """Leave one feature out, for one candidate (module docstring); every fold's map has
     the origin of the whole set (so the folds differ only by the data left out)."""
     coordinates = CANDIDATES[model][0]
-    k = parameters(model, lever)
-    if coordinates == "joints" and d.q is None:
-        return Score(model, k, None, None, None, "no joints given with the readings")
+    if coordinates != "xy" and d.q is None:
+        return Score(model, parameters(model, lever), None, None, None,
+                     "no joints given with the readings")
+    nz = tilt_degree(d, coordinates)
+    k = parameters(model, lever, nz)
     origin = np.mean(d.coords(coordinates), axis=0)
-    names = list(dict.fromkeys(d.feature))
+    raised = set(d.raised())
+    names = [f for f in dict.fromkeys(d.feature) if f not in raised]
     if len(names) < 3:
         return Score(model, k, None, None, None, f"{len(names)} features: at least 3 needed")
     fold_mse, all_sq = [], []
@@ -197,7 +257,7 @@ def score(d: Readings, model: str, lever: bool = True) -> Score:
             return Score(model, k, None, None, None,
                          f"too few readings without {f!r} for {k} parameters")
         try:
-            lm = fit(d.subset(~out), model, lever, origin=origin)
+            lm = fit(d.subset(~out), model, lever, origin=origin, tilt=nz)
         except LocalMapError as exc:
             return Score(model, k, None, None, None, str(exc))
         sq = misses(lm, d.subset(out), "camera") ** 2
@@ -236,5 +296,5 @@ def select(d: Readings, candidates: Sequence[str] | None = None, lever: bool = T
     return Selection(fit(d, chosen.model, lever, camera), chosen, scores)
 
 
-__all__ = ["CANDIDATES", "Readings", "Score", "Selection", "fit", "misses", "parameters",
-           "score", "select"]
+__all__ = ["CANDIDATES", "RAISED", "Readings", "Score", "Selection", "fit", "misses",
+           "parameters", "score", "select", "tilt_degree"]

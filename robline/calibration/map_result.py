@@ -21,7 +21,7 @@ import numpy as np
 
 from robline.calibration.gates import TO_DEG, TO_MM, check_gates
 from robline.calibration.local_fit import Readings, misses, select
-from robline.plan.local_map import LocalMapError
+from robline.plan.local_map import LocalMap, LocalMapError
 from robline.calibration.options import Gates
 from robline.calibration.stage import CalibrationError, Correction
 
@@ -58,6 +58,16 @@ def _repeat_std(s: MapSetup, d: Readings, readings: list[dict[str, Any]]) -> lis
     return [float(np.sqrt(np.mean(all_dev[:, 0] ** 2))), float(np.sqrt(np.mean(all_dev[:, 1] ** 2)))]
 
 
+def _tilt(lm: LocalMap, d: Readings) -> dict[str, Any]:
+    """The fitted tilt (eq. 4 of `robline.plan.local_map`) over the readings: its degree,
+    the plane [m], the raised features and |(tx, ty)| [m/m] (empty: no tilt term)."""
+    if lm.tilt_degree < 0:
+        return {}
+    t = np.hypot(*lm.tilt(d.coords(lm.coordinates)).T)
+    return {"degree": lm.tilt_degree, "height": lm.height, "raised": d.raised(),
+            "mean": float(np.mean(t)), "min": float(np.min(t)), "max": float(np.max(t))}
+
+
 def map_correction(s: MapSetup, readings: list[dict[str, Any]], motion_time: float,
                    compute_time: float) -> Correction:
     """Fit, select, score, gate; the correction carrying the region's new model."""
@@ -78,6 +88,7 @@ def map_correction(s: MapSetup, readings: list[dict[str, Any]], motion_time: flo
         mask = np.array([g == f for g in d.feature])
         per_feature[f] = float(np.sqrt(np.mean(misses(lm, d.subset(mask), s.camera) ** 2)))
     residual = _stats(e_held)["rms"] if held.any() else float(sel.chosen.rms or 0.0)
+    tilt = _tilt(lm, d)
     delta = lm.delta(d.coords(lm.coordinates))
     change = (float(np.max(np.hypot(delta[:, 0], delta[:, 1]))), float(np.max(np.abs(delta[:, 2]))))
     std = _repeat_std(s, d, readings)
@@ -106,7 +117,9 @@ def map_correction(s: MapSetup, readings: list[dict[str, Any]], motion_time: flo
                 if held.any() else f"leave-one-out {residual * TO_MM:.4f} mm RMS")
     reason = (f"local map of {s.region!r} ({lm.model}, {len(readings)} looks at "
               f"{len(s.features)} features, {len(s.turns)} yaws): {held_txt}; largest "
-              f"correction {change[0] * TO_MM:.4f} mm, {change[1] * TO_DEG:.4f} deg")
+              f"correction {change[0] * TO_MM:.4f} mm, {change[1] * TO_DEG:.4f} deg"
+              + (f"; quill tilt {tilt['mean'] * 1e3:.3f} mrad ({len(tilt['raised'])} raised "
+                 "features)" if tilt else "; no tilt term (no raised features)"))
     data = {
         "units": "m, rad", "region": s.region, "camera": s.camera, "model": lm.model,
         "parameters": lm.parameters, "scores": scores, "lever": s.lever,
@@ -120,6 +133,7 @@ def map_correction(s: MapSetup, readings: list[dict[str, Any]], motion_time: flo
         "readings": [{"feature": rd["feature"], "turn": rd["turn"], "repeat": rd["repeat"],
                       "q": rd["q"], "v": list(rd["v"])} for rd in readings],
         "gates": passed, "motion_time": motion_time, "compute_time": compute_time,
+        "tilt": tilt,
     }
     return Correction("local_map", {}, reason, data, {s.region: model})
 

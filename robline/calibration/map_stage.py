@@ -9,7 +9,11 @@ one yaw per feature tells the flange's turn from its shift, `robline.plan.local_
 `repeats` sweeps (each look a fresh move, so the robot's repeatability averages). Every look
 uses one arm branch (`branch`, e.g. {elbow: right}; default: the one nearest the robot's
 joints now): a map holds for the branch it was made in, and the planner uses it only
-there. A (feature, yaw) the arm cannot reach is skipped (listed in
+there. A feature raised above the board (a dot on a gauge post, `local_fit.RAISED`) is
+looked at the same way and gives the map's tilt term (`robline.plan.local_map`, eq. 4). A
+move between two looks that would collide (the vacuum beside the camera skims a tall
+part at the camera's working height) goes through two configurations lifted by the
+approach height. A (feature, yaw) the arm cannot reach is skipped (listed in
 the correction); a feature with no reachable yaw, too few features, or a set that no model
 can be fitted to is refused before any motion, and every move is collision-checked first.
 
@@ -25,7 +29,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -40,6 +44,7 @@ from robline.geometry import se3
 from robline.geometry.units import UnitError, to_si
 from robline.plan.targets import in_footprint, lift, tcf_on_target
 from robline.robot.ik import Configuration
+from robline.trajectory.joint import plan_joint_move
 from robline.sensors.camera import CameraError, CameraModel, find_dot_nearest
 
 STAGE = "local_map"
@@ -60,6 +65,7 @@ class Look:
     repeat: int
     q: np.ndarray
     T_m_v: np.ndarray
+    via: tuple[np.ndarray, ...] = ()  # joints to pass first (lifted clear of what is in the way)
 
 
 @dataclass(frozen=True)
@@ -240,12 +246,38 @@ def plan_map(options: dict[str, Any], context: StageContext) -> MapSetup:
     first, last = looks[0], looks[-1]
     q_approach = _ik(robot, lift(first.T_m_v, APPROACH), cam, context.q, conf,
                      f"the approach above {first.feature!r}")[0]
+    looks = _lifted(looks, q_approach, lift(first.T_m_v, APPROACH), context, cam, conf, speed)
     q_retract = _ik(robot, lift(last.T_m_v, APPROACH), cam, last.q, conf, "the retract")[0]
     setup = MapSetup(region, cam, int(round(search / cam_model.pixel_size_xy[0])), features,
                      holdout, turns, repeats, candidates, lever, gates, speed, conf, T_e_v,
                      cam_model, p_m, q_approach, looks, q_retract, skipped)
     _check_design(setup, robot)
     return setup
+
+
+def _lifted(looks: list[Look], q0: np.ndarray, T0: np.ndarray, context: StageContext, cam: str,
+            conf: Configuration, speed: float) -> list[Look]:
+    """The looks, each move between them that would collide (the vacuum beside the camera
+    skims a tall part at the camera's working height) made through two configurations
+    lifted by `APPROACH`: above where it leaves and above where it goes. Without a
+    collision check (`context.check_path` None) the looks are returned as they are."""
+    check = context.check_path
+    if check is None:
+        return looks
+    robot, limits = context.robot, context.robot.robot.limits
+    out: list[Look] = []
+    q, T = q0, T0
+    for k in looks:
+        what = f"the camera over {k.feature!r} at {math.degrees(k.turn):g} deg"
+        try:
+            check(plan_joint_move(q, k.q, limits, speed).q, f"the move to {what}")
+            out.append(k)
+        except RoblineError:
+            up = (_ik(robot, lift(T, APPROACH), cam, q, conf, f"the lift before {what}")[0],
+                  _ik(robot, lift(k.T_m_v, APPROACH), cam, k.q, conf, f"the lift above {what}")[0])
+            out.append(replace(k, via=up))  # check_chain checks the lifted moves
+        q, T = k.q, k.T_m_v
+    return out
 
 
 def _check_design(s: MapSetup, robot: Any) -> None:
@@ -264,8 +296,10 @@ def _check_design(s: MapSetup, robot: Any) -> None:
 
 def _chain(s: MapSetup) -> list[tuple[np.ndarray, str]]:
     out = [(s.q_approach, f"the approach above {s.looks[0].feature!r}")]
-    out += [(k.q, f"the camera over {k.feature!r} at {math.degrees(k.turn):g} deg")
-            for k in s.looks]
+    for k in s.looks:
+        what = f"the camera over {k.feature!r} at {math.degrees(k.turn):g} deg"
+        out += [(v, f"a lift on the way to {what}") for v in k.via]
+        out.append((k.q, what))
     return out + [(s.q_retract, "the retract")]
 
 
@@ -295,6 +329,8 @@ class LocalMapStage(CalibrationStage):
         readings: list[dict[str, Any]] = []
         for k in s.looks:
             what = f"the camera over {k.feature!r} at {math.degrees(k.turn):g} deg"
+            for v in k.via:
+                mover.go(v, f"a lift on the way to {what}")
             mover.go(k.q, what)
             try:  # the dot nearest the centre; one farther than `search` is not the feature
                 m = find_dot_nearest(camera.capture(), s.model.centre_px)

@@ -44,7 +44,8 @@ from robline.sensors.camera import CameraError, CameraModel, find_dot_nearest
 
 OPTIONS = ("frame", "features", "camera", "touch", "mode", "looks", "sigma", "k_sigma",
            "max_rotation", "max_shift", "clearance", "overtravel", "touch_speed", "speed")
-LOOKS = 3  #: images of each feature, each after a fresh arrival (averaged)
+LOOKS = 5  #: images of each feature, each after a fresh arrival (averaged): a part's yaw
+#: from two fiducials 8 mm apart has a std of about 0.04 deg with 5 (0.055 with 3)
 LOOK_LIFT = 5e-3  #: the camera backs off this far between looks [m]
 SIGMA = 0.1e-3  #: default measurement uncertainty on an uncompensated robot [m]
 MAX_SHIFT = 5e-3  #: the largest shift of F' accepted by default [m]
@@ -241,12 +242,13 @@ def seen_through_map(comp: Compensator, T_m_M: np.ndarray, T_m_e: np.ndarray, q:
     through the local map of its region if there is one (the flange's error there, and the
     map's lever correction of this camera), else the nominal `T_m_e @ T_e_v`. Without it, a
     part measured with the camera would carry the camera's error, and a corrected pick
-    would apply the map a second time."""
+    would apply the map a second time. The map is taken at the feature's height (a
+    fiducial on a part's top face sees the map's tilt, eq. 4 of `robline.plan.local_map`)."""
     r = comp.region_at(T_m_M)
     if r is None or r.map is None:
         notes.setdefault("", "measured without a local map (none covers the feature)")
         return T_m_e @ T_e_v
-    T_true = perturb(T_m_e, predict(r.map, T_m_e, q))
+    T_true = perturb(T_m_e, predict(r.map, T_m_e, q, float(T_m_M[2, 3])))
     T_v = T_e_v.copy()
     eps = r.map.tcf.get(camera)
     if eps is not None:

@@ -5,7 +5,9 @@ A target lies in a region when its frame's origin is inside the region's footpri
 region has a local error model in the snapshot (late binding: the model of the revision the
 step is planned at), every goal of the target (approach, contact, retract) is commanded
 where the model says the TRUE tool lands on the goal (`local_map.compensate_q`: the map
-is evaluated at the command, on the arm branch it was made in). A target outside every
+is evaluated at the command, on the arm branch it was made in, and its tilt term at the
+height of the point that must land: the TCF, or in a pick or a place the part's origin,
+which rests on the board where the map was measured). A target outside every
 mapped region, a region without a model, a goal on another arm branch than the map's, or
 a model this robline cannot read, is planned uncorrected with a note saying which. A map
 older than the last change of its region's boards (a reference, feature or fixture under
@@ -85,11 +87,12 @@ class Compensator:
 
     def goal(self, target: str, T_m_target: np.ndarray | None, T_m_tcf: np.ndarray,
              T_e_tcf: np.ndarray, tool: str, q_goal: np.ndarray, configuration: Configuration,
-             solve: Callable[[np.ndarray, Configuration], np.ndarray]
-             ) -> tuple[np.ndarray, np.ndarray, Compensation]:
+             solve: Callable[[np.ndarray, Configuration], np.ndarray],
+             height: float | None = None) -> tuple[np.ndarray, np.ndarray, Compensation]:
         """(command T_m_tcf [m], its joints, the record) of a goal of `target` (at
         `T_m_target`; None: not a target, never corrected). `q_goal`, `configuration`:
-        the uncorrected IK; `solve(T, configuration)` the IK near it."""
+        the uncorrected IK; `solve(T, configuration)` the IK near it; `height` [m] of the
+        point that must land (None: the TCF goal's; the map's tilt term depends on it)."""
         if T_m_target is None:
             return T_m_tcf, q_goal, Compensation(target, None, note="not a target")
         r = self.region_at(T_m_target)
@@ -103,7 +106,8 @@ class Compensator:
                 target, None, r.revision,
                 note=f"in {r.name} on arm branch {configuration}, mapped on {r.configuration}")
         T_cmd, q, delta = compensate_q(r.map, T_m_tcf, T_e_tcf,
-                                       lambda T: solve(T, configuration), tool, q_goal=q_goal)
+                                       lambda T: solve(T, configuration), tool, q_goal=q_goal,
+                                       height=height)
         assert q is not None
         note = f"in {r.name}: {r.map.model} map of revision {r.revision}"
         return T_cmd, q, Compensation(target, r.name, r.revision,

@@ -49,9 +49,34 @@ smooth functions of where the flange is (on one arm branch). The error is smooth
 joints (sines and cosines of them): near the arm's reach, where the joints change fast
 with the position, a low-degree polynomial in the joints holds far better than one in
 x, y (on the virtual SCARA's part board, 0.0002 against 0.014 mm RMS for cubics, no noise).
+`harmonic` is the SCARA's own first-order error in its joints q1, q2 (shoulder, elbow):
+every joint placement's offset in the plane turns with the joints before it and every
+zero offset turns what follows about its axis, so
 
-Use: `predict(model, T_m_e, q)` is delta at a nominal configuration (q: its joints, needed
-by a joint map); `perturb` is (1); `compensate(model, T_m_tcf_goal, T_e_tcf, solve, tool)`
+    (dx, dy) = c + Rz(q1) a + Rz(q1 + q2) b                                           (5)
+
+with c, a, b vectors in the plane (`dx` = (c_x, a_x, b_x), `dy` = (c_y, a_y, b_y)): 6
+parameters where a joint cubic has 20; dtheta is constant for parallel axes (nothing left
+with `lever` on: theta_degree 0). Its noise at a point is correspondingly smaller.
+
+The tilt. (1) holds at the map's plane, the height z0 [m] (base frame) of the board features
+it was measured on. The quill's axis is not exactly along the base Z (its joints' axes
+tilt by a few 0.01 deg): raising the flange by dz along it moves it sideways by dz (tx, ty),
+a few um per mm, differently over the region. A camera focused on a dot at height z sees
+it through a flange raised by z - z0 over the plane's looks: its (dx, dy) there is
+
+    (dx, dy)(s, z) = (dx, dy)(s) + (z - z0) (tx, ty)(s)                               (4)
+
+(tx, ty) = (tau(u) . c_tx, tau(u) . c_ty), tau the monomials of degree <= `tilt_degree`
+(-1: no tilt term). It is fitted from features raised above the plane (a dot on a gauge
+post of known height); without them the map has none (a 20 mm tall part located by its
+top face then carries 20 mm times the tilt, up to 0.06 mm on the virtual SCARA). The model
+is that of a flange turned about a horizontal axis: every point of the tool at height z
+moves by (4), so a goal is corrected at the height of the point that must land (the TCF,
+or the origin of the part the tool picks or places: `compensate_q`'s `height`).
+
+Use: `predict(model, T_m_e, q, height)` is delta at a nominal configuration (q: its joints,
+needed by a joint map; height: of the point [m], default the map's plane); `perturb` is (1); `compensate(model, T_m_tcf_goal, T_e_tcf, solve, tool)`
 the command whose true TCF lands on the goal: the fixed point of T_cmd = unperturb(T_goal,
 delta(T_cmd)); each iteration shrinks the error by the map's gradient (~0.005), so two
 leave ~10 nm of a 1 mm correction; a
@@ -71,10 +96,11 @@ import numpy as np
 from robline.errors import RoblineError
 from robline.geometry import se3
 
-KIND, VERSION = "local_map", 1  #: the `kind` and `version` of a stored model
-COORDINATES = ("xy", "joints")
+KIND, VERSION = "local_map", 2  #: the `kind` and `version` of a stored model
+READS = (1, 2)  #: the versions `from_json` reads (1: without the tilt term)
+COORDINATES = ("xy", "joints", "harmonic")
 #: unit of the polynomial variable u by coordinates [m | rad]
-SCALES = {"xy": 0.1, "joints": 0.3}
+SCALES = {"xy": 0.1, "joints": 0.3, "harmonic": 0.3}
 ARM_JOINTS = (0, 1)  #: the joints of the `joints` coordinates (model order)
 COMPENSATE_ITERATIONS = 2
 
@@ -97,13 +123,35 @@ def basis(u: np.ndarray, degree: int, constant: bool = True) -> np.ndarray:
     return np.stack(cols, axis=1) if cols else np.zeros((len(u), 0))
 
 
+def xy_terms(coordinates: str, degree: int) -> int:
+    """Coefficients of each of dx, dy for a field of `coordinates` and `degree`."""
+    return 3 if coordinates == "harmonic" else len(exponents(degree))
+
+
+def xy_design(coordinates: str, s: np.ndarray, u: np.ndarray, degree: int
+              ) -> tuple[np.ndarray, np.ndarray]:
+    """(Jx, Jy), each (N, 2n): dx = Jx @ (c_x, c_y), dy = Jy @ (c_x, c_y) at coordinates s
+    (N, 2) [m | rad] (u their scaled offsets): monomials of u in dx and dy separately, or
+    eq. (5)'s turning vectors (`harmonic`, s the joints q1, q2)."""
+    if coordinates != "harmonic":
+        B = basis(u, degree)
+        z = np.zeros_like(B)
+        return np.hstack([B, z]), np.hstack([z, B])
+    s = np.atleast_2d(s)
+    q1, q12 = s[:, 0], s[:, 0] + s[:, 1]
+    one, zero = np.ones_like(q1), np.zeros_like(q1)
+    c1, s1, c2, s2 = np.cos(q1), np.sin(q1), np.cos(q12), np.sin(q12)
+    return (np.stack([one, c1, c2, zero, -s1, -s2], axis=1),
+            np.stack([zero, s1, s2, one, c1, c2], axis=1))
+
+
 @dataclass(frozen=True)
 class LocalMap:
     """delta(s) of the module docstring: coefficients [m | rad] on monomials of u; `tcf`
     the lever correction eps (x, y) [m] in e of the camera that made it, by tool name."""
 
     model: str
-    coordinates: str  # "xy" | "joints"
+    coordinates: str  # "xy" | "joints" | "harmonic"
     xy_degree: int
     theta_degree: int
     theta_constant: bool  # False: the map was fitted with the camera's lever (eps)
@@ -113,10 +161,26 @@ class LocalMap:
     dy: tuple[float, ...]
     dtheta: tuple[float, ...]
     tcf: dict[str, tuple[float, float]] = field(default_factory=dict)
+    tilt_degree: int = -1  # -1: no tilt term (eq. 4)
+    height: float = 0.0  # z0: the map's plane [m] in the base frame
+    tx: tuple[float, ...] = ()  # [m/m] on monomials of degree <= tilt_degree
+    ty: tuple[float, ...] = ()
 
     @property
     def parameters(self) -> int:
-        return len(self.dx) + len(self.dy) + len(self.dtheta) + 2 * len(self.tcf)
+        return (len(self.dx) + len(self.dy) + len(self.dtheta) + 2 * len(self.tcf)
+                + len(self.tx) + len(self.ty))
+
+    def tilt(self, s: Sequence[float] | np.ndarray) -> np.ndarray:
+        """(tx, ty) [m/m] of eq. (4) at coordinates s (2,) or (N, 2); zeros without a tilt."""
+        p = np.asarray(s, dtype=float)
+        u = (np.atleast_2d(p)[:, :2] - np.asarray(self.origin)) / self.scale
+        if self.tilt_degree < 0:
+            out = np.zeros((len(u), 2))
+        else:
+            T = basis(u, self.tilt_degree)
+            out = np.stack([T @ np.asarray(self.tx), T @ np.asarray(self.ty)], axis=1)
+        return out[0] if p.ndim == 1 else out
 
     def coords(self, p_xy: np.ndarray, q: np.ndarray | None) -> np.ndarray:
         """The map's coordinates of configurations: flange positions p_xy (N, 2) [m] or
@@ -131,10 +195,10 @@ class LocalMap:
         """(dx, dy, dtheta) [m, m, rad] at coordinates s (2,) or (N, 2) (`coords`)."""
         p = np.asarray(s, dtype=float)
         u = (np.atleast_2d(p)[:, :2] - np.asarray(self.origin)) / self.scale
-        B = basis(u, self.xy_degree)
+        Jx, Jy = xy_design(self.coordinates, np.atleast_2d(p)[:, :2], u, self.xy_degree)
+        c = np.concatenate([self.dx, self.dy])
         C = basis(u, self.theta_degree, self.theta_constant)
-        out = np.stack([B @ np.asarray(self.dx), B @ np.asarray(self.dy),
-                        C @ np.asarray(self.dtheta)], axis=1)
+        out = np.stack([Jx @ c, Jy @ c, C @ np.asarray(self.dtheta)], axis=1)
         return out[0] if p.ndim == 1 else out
 
     @cached_property
@@ -144,17 +208,38 @@ class LocalMap:
               zip(exponents(self.theta_degree, self.theta_constant), self.dtheta)]
         return xy, th
 
-    def delta_at(self, s0: float, s1: float) -> tuple[float, float, float]:
-        """`delta` at one point (s0, s1), in scalar arithmetic (the planner's inner loop)."""
+    @cached_property
+    def _tilt_terms(self) -> list[tuple[int, int, float, float]]:
+        if self.tilt_degree < 0:
+            return []
+        return [(i, j, cx, cy) for (i, j), cx, cy in
+                zip(exponents(self.tilt_degree), self.tx, self.ty)]
+
+    def delta_at(self, s0: float, s1: float, height: float | None = None
+                 ) -> tuple[float, float, float]:
+        """`delta` at one point (s0, s1) for a point at `height` [m] (None: the map's plane,
+        eq. 1; else eq. 4), in scalar arithmetic (the planner's inner loop)."""
         u, v = (s0 - self.origin[0]) / self.scale, (s1 - self.origin[1]) / self.scale
         dx = dy = dt = 0.0
         xy, th = self._terms
+        if self.coordinates == "harmonic":  # eq. (5)
+            (cx, ax, bx), (cy, ay, by) = self.dx, self.dy
+            c1, n1, c2, n2 = math.cos(s0), math.sin(s0), math.cos(s0 + s1), math.sin(s0 + s1)
+            dx = cx + ax * c1 - ay * n1 + bx * c2 - by * n2
+            dy = cy + ax * n1 + ay * c1 + bx * n2 + by * c2
+            xy = []
         for i, j, cx, cy in xy:
             m = u ** i * v ** j
             dx += cx * m
             dy += cy * m
         for i, j, c in th:
             dt += c * u ** i * v ** j
+        if height is not None and self.tilt_degree >= 0:
+            dz = height - self.height
+            for i, j, cx, cy in self._tilt_terms:
+                m = dz * u ** i * v ** j
+                dx += cx * m
+                dy += cy * m
         return dx, dy, dt
 
     def to_json(self) -> dict[str, Any]:
@@ -165,7 +250,8 @@ class LocalMap:
                 "theta_constant": self.theta_constant, "origin": list(self.origin),
                 "scale": self.scale, "dx": list(self.dx), "dy": list(self.dy),
                 "dtheta": list(self.dtheta), "tcf": {k: list(v) for k, v in self.tcf.items()},
-                "frame": "base", "units": "m, rad"}
+                "tilt_degree": self.tilt_degree, "height": self.height, "tx": list(self.tx),
+                "ty": list(self.ty), "frame": "base", "units": "m, rad"}
 
     @classmethod
     def from_json(cls, d: Mapping[str, Any], where: str = "a region model") -> LocalMap:
@@ -175,8 +261,9 @@ class LocalMap:
                                  "with the local_map stage")
         if not isinstance(d, Mapping) or d.get("kind") != KIND:
             raise bad(f"kind {d.get('kind') if isinstance(d, Mapping) else d!r}, expected {KIND!r}")
-        if d.get("version") != VERSION:
-            raise bad(f"version {d.get('version')!r}, this robline reads {VERSION}")
+        if d.get("version") not in READS:
+            raise bad(f"version {d.get('version')!r}, this robline reads "
+                      f"{', '.join(map(str, READS))}")
         try:
             coordinates = str(d["coordinates"])
             if coordinates not in COORDINATES or list(d["arm_joints"]) != list(ARM_JOINTS):
@@ -185,16 +272,22 @@ class LocalMap:
                      bool(d["theta_constant"]), (float(d["origin"][0]), float(d["origin"][1])),
                      float(d["scale"]), tuple(float(v) for v in d["dx"]),
                      tuple(float(v) for v in d["dy"]), tuple(float(v) for v in d["dtheta"]),
-                     {str(k): (float(v[0]), float(v[1])) for k, v in d["tcf"].items()})
+                     {str(k): (float(v[0]), float(v[1])) for k, v in d["tcf"].items()},
+                     int(d.get("tilt_degree", -1)), float(d.get("height", 0.0)),
+                     tuple(float(v) for v in d.get("tx", ())),
+                     tuple(float(v) for v in d.get("ty", ())))
         except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
             raise bad(f"{type(exc).__name__}: {exc}") from None
-        nx, nt = lm.xy_degree, lm.theta_degree
-        if min(nx, nt) < 0:
-            raise bad(f"negative degree {nx}, {nt}")
-        n, m = len(exponents(nx)), len(exponents(nt, lm.theta_constant))
+        nx, nt, nz = lm.xy_degree, lm.theta_degree, lm.tilt_degree
+        if min(nx, nt) < 0 or nz < -1:
+            raise bad(f"negative degree {nx}, {nt}, {nz}")
+        n, m = xy_terms(lm.coordinates, nx), len(exponents(nt, lm.theta_constant))
+        k = len(exponents(nz)) if nz >= 0 else 0
         if len(lm.dx) != n or len(lm.dy) != n or len(lm.dtheta) != m:
             raise bad(f"degrees {nx}, {nt} need {n}, {n}, {m} coefficients")
-        values = [*lm.origin, lm.scale, *lm.dx, *lm.dy, *lm.dtheta,
+        if len(lm.tx) != k or len(lm.ty) != k:
+            raise bad(f"tilt degree {nz} needs {k}, {k} coefficients")
+        values = [*lm.origin, lm.scale, lm.height, *lm.dx, *lm.dy, *lm.dtheta, *lm.tx, *lm.ty,
                   *(x for v in lm.tcf.values() for x in v)]
         if not all(math.isfinite(v) for v in values) or lm.scale <= 0:
             raise bad("a value is not finite, or the scale is not positive")
@@ -207,11 +300,16 @@ def as_map(model: LocalMap | Mapping[str, Any]) -> LocalMap:
 
 
 def predict(model: LocalMap | Mapping[str, Any], T_m_e: np.ndarray,
-            q: np.ndarray | None = None) -> np.ndarray:
+            q: np.ndarray | None = None, height: float | None = None) -> np.ndarray:
     """delta = (dx, dy, dtheta) [m, m, rad] at the nominal flange pose `T_m_e` (joints `q`
-    [rad | m], needed by a joint map)."""
+    [rad | m], needed by a joint map) for a point of the tool at `height` [m] in the base
+    frame (None: at the map's plane, eq. 1; else eq. 4)."""
     lm = as_map(model)
-    return lm.delta(lm.coords(np.asarray(T_m_e)[:2, 3], q)[0])
+    s = lm.coords(np.asarray(T_m_e)[:2, 3], q)[0]
+    out = lm.delta(s)
+    if height is not None:
+        out[:2] += (height - lm.height) * lm.tilt(s)
+    return out
 
 
 def perturb(T_m_e: np.ndarray, delta: Sequence[float]) -> np.ndarray:
@@ -232,15 +330,18 @@ def unperturb(T_m_e_true: np.ndarray, delta: Sequence[float]) -> np.ndarray:
 def compensate_q(model: LocalMap | Mapping[str, Any], T_m_tcf_goal: np.ndarray,
                  T_e_tcf: np.ndarray, solve: Callable[[np.ndarray], np.ndarray] | None = None,
                  tool: str | None = None, iterations: int = COMPENSATE_ITERATIONS,
-                 q_goal: np.ndarray | None = None
+                 q_goal: np.ndarray | None = None, height: float | None = None
                  ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
     """The TCF pose to command so that the TRUE TCF of `tool` (TCF `T_e_tcf` as the database
     has it) lands on `T_m_tcf_goal` [m], the joints `solve` gives for it (None without
     `solve`) and delta there. `solve(T_m_tcf) -> q` is the nominal IK of the tool on the
     map's branch (`q_goal`: its answer for the goal, if known); an xy map does without it.
-    The map's lever correction applies if `tool` is the camera that made it."""
+    The map's lever correction applies if `tool` is the camera that made it. `height` [m]:
+    of the point that must land (eq. 4; None: the TCF goal's own), e.g. the origin of a
+    part the tool holds: the whole tool moves as the map says, and the tilt part of it
+    depends on the height it is evaluated at."""
     lm = as_map(model)
-    if lm.coordinates == "joints" and solve is None:
+    if lm.coordinates != "xy" and solve is None:
         raise LocalMapError(f"compensating with a {lm.model} map needs the IK (`solve`)")
     T_e_true = np.asarray(T_e_tcf, dtype=float)
     if tool is not None and tool in lm.tcf:
@@ -251,12 +352,13 @@ def compensate_q(model: LocalMap | Mapping[str, Any], T_m_tcf_goal: np.ndarray,
     q = q_goal if q_goal is not None or solve is None else solve(T_m_tcf_goal)
     delta: tuple[float, float, float] = (0.0, 0.0, 0.0)
     j0, j1 = ARM_JOINTS
+    z = float(np.asarray(T_m_tcf_goal)[2, 3]) if height is None else float(height)
     for _ in range(iterations):
         if lm.coordinates == "xy":
-            delta = lm.delta_at(float(cmd[0, 3]), float(cmd[1, 3]))
+            delta = lm.delta_at(float(cmd[0, 3]), float(cmd[1, 3]), z)
         else:
             assert q is not None
-            delta = lm.delta_at(float(q[j0]), float(q[j1]))
+            delta = lm.delta_at(float(q[j0]), float(q[j1]), z)
         cmd = unperturb(goal, delta)
         if solve is not None:
             q = solve(cmd @ T_e_tcf)
@@ -265,12 +367,14 @@ def compensate_q(model: LocalMap | Mapping[str, Any], T_m_tcf_goal: np.ndarray,
 
 def compensate(model: LocalMap | Mapping[str, Any], T_m_tcf_goal: np.ndarray,
                T_e_tcf: np.ndarray, solve: Callable[[np.ndarray], np.ndarray] | None = None,
-               tool: str | None = None, iterations: int = COMPENSATE_ITERATIONS) -> np.ndarray:
+               tool: str | None = None, iterations: int = COMPENSATE_ITERATIONS,
+               height: float | None = None) -> np.ndarray:
     """The TCF pose to command so that the TRUE TCF of `tool` lands on `T_m_tcf_goal` [m]
     (`compensate_q` without the joints)."""
-    return compensate_q(model, T_m_tcf_goal, T_e_tcf, solve, tool, iterations)[0]
+    return compensate_q(model, T_m_tcf_goal, T_e_tcf, solve, tool, iterations,
+                        height=height)[0]
 
 
-__all__ = ["ARM_JOINTS", "COORDINATES", "LocalMap", "LocalMapError", "SCALES", "as_map",
+__all__ = ["ARM_JOINTS", "COORDINATES", "READS", "xy_design", "xy_terms", "LocalMap", "LocalMapError", "SCALES", "as_map",
            "basis", "compensate", "compensate_q", "exponents", "perturb", "predict",
            "unperturb"]

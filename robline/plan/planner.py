@@ -176,9 +176,11 @@ class Planner:
     def _motion(self, kind: str, label: str, tool: str, T_m_tcf: np.ndarray, s: PlanState,
                 mark: SourceMark, speed: float | None, configuration: Configuration | None = None,
                 allow: frozenset[frozenset[str]] = frozenset(),
-                target: tuple[str, np.ndarray] | None = None) -> Motion:
+                target: tuple[str, np.ndarray] | None = None,
+                height: float | None = None) -> Motion:
         """A motion whose TRUE TCF goal is `T_m_tcf`; a goal of `target` (its name and pose
-        in m) in a mapped region is commanded pre-corrected."""
+        in m) in a mapped region is commanded pre-corrected, for the point at `height` [m]
+        (None: the TCF) to land."""
         sol = self._ik(T_m_tcf, tool, s.q, mark, label, configuration)
         T_e_tcf = self._tcf(tool)
         T_cmd, q, comp = T_m_tcf, sol.q, None
@@ -192,7 +194,7 @@ class Planner:
                     raise PlanError(f"{label} (pre-corrected): {exc}", mark) from None
 
             T_cmd, q, comp = self._comp.goal(target[0], target[1], T_m_tcf, T_e_tcf, tool, sol.q,
-                                             sol.configuration, solve)
+                                             sol.configuration, solve, height)
             self._targets.append(comp)
         corrected = comp is not None and comp.corrected
         held = s.held.get(tool)
@@ -346,27 +348,28 @@ class Planner:
 
         return self._touch(step, "vacuum_on", tool, T_grip, s, _mark(step, "part"),
                            self._contact(tool, step.part, support), hold,
-                           (grip, T_m_part @ T_part_grip))
+                           (grip, T_m_part @ T_part_grip), float(T_m_part[2, 3]))
 
     def _touch(self, step: st.Pick | st.Place, vacuum: str, tool: str, T_goal: np.ndarray,
                s: PlanState, mark: SourceMark, allow: frozenset[frozenset[str]],
-               at_contact: Callable[[], None], target: tuple[str, np.ndarray]
-               ) -> list[Motion | Action]:
+               at_contact: Callable[[], None], target: tuple[str, np.ndarray],
+               height: float) -> list[Motion | Action]:
         """Joint move above `T_goal` by the approach, line down, vacuum, dwell, line up by the
         retract; `at_contact()` updates what is held when the vacuum switches. Every goal
-        is one of `target` (name, pose in m): pre-corrected if it lies in a mapped region."""
+        is one of `target` (name, pose in m): pre-corrected if it lies in a mapped region,
+        for the part's origin at `height` [m] (at the contact) to land."""
         label = describe(step)
         items: list[Motion | Action] = [
             self._motion("joint", f"{label}: to approach", tool, lift(T_goal, step.approach), s,
-                         mark, None, target=target),
+                         mark, None, target=target, height=height),
             self._motion("line", f"{label}: approach", tool, T_goal, s, mark, step.speed,
-                         allow=allow, target=target),
+                         allow=allow, target=target, height=height),
             Action(vacuum, f"{label}: {vacuum.replace('_', ' ')}", tool=tool, part=step.part),
             Action("wait", f"{label}: dwell", seconds=step.dwell),
         ]
         at_contact()
         items.append(self._motion("line", f"{label}: retract", tool, lift(T_goal, step.retract), s,
-                                  mark, step.speed, allow=allow, target=target))
+                                  mark, step.speed, allow=allow, target=target, height=height))
         return items
 
     def _place(self, step: st.Place, s: PlanState) -> list[Motion | Action]:
@@ -386,5 +389,5 @@ class Planner:
 
         return self._touch(step, "vacuum_off", tool, T_goal, s, _mark(step, "at"),
                            self._contact(tool, step.part, self._support(step.at)), release,
-                           (self._snap.frame(step.at).name, T_m_at))
+                           (self._snap.frame(step.at).name, T_m_at), float(T_m_at[2, 3]))
 

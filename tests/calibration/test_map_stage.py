@@ -24,8 +24,11 @@ def test_a_mapped_region_puts_the_camera_on_held_out_features(tmp_path, region) 
     c = get_stage("local_map").run({"region": region, "holdout": HOLDOUT[region]},
                                    rig.context())
     assert c.changes == {} and set(c.models) == {region}
-    assert c.data["holdout"] == HOLDOUT[region] and len(c.data["features"]) == 8
-    assert c.data["model"].startswith("joint_")  # the data choose a map in the joints
+    posts = ["p9", "p10", "p11"] if region == "p_region" else []  # on the gauge posts
+    assert c.data["holdout"] == HOLDOUT[region] and len(c.data["features"]) == 8 + len(posts)
+    assert c.data["model"] == "joint_harmonic"  # the data choose the SCARA's own form
+    tilt = c.data["tilt"]
+    assert (tilt["raised"], tilt["degree"]) == (posts, 1) if posts else tilt == {}
     assert c.data["residual"] < 0.02 * MM  # the held-out RMS: about the repeatability
     rev = apply_correction(rig.db, c)
     model = rig.db.region_model(region)

@@ -42,7 +42,7 @@ def test_rigid_body_finds_the_displaced_board(rig, mode) -> None:
     c = get_stage("rigid_body").run({"frame": "p_ref", "mode": mode}, rig.context())
     after = corner_error(rig, c.changes["p_ref"])
     assert before > 1e-3 and after < CORNER_TOL, (before * 1e3, after * 1e3)
-    assert set(c.data["deviations"]) == {f"p{i}" for i in range(1, 9)}  # all under p_ref
+    assert set(c.data["deviations"]) == {f"p{i}" for i in range(1, 12)}  # all under p_ref
     assert ("dz" in c.data["deviations"]["p1"]) == (mode == "3d")
     F_old, chip_old = rig.db.resolve("world", "p_ref"), rig.db.resolve("world", "chip1")
     rev = apply_correction(rig.db, c)

@@ -146,11 +146,39 @@ def test_late_binding_a_branch_mismatch_and_a_stale_map(db, tmp_path) -> None:
 
 
 def test_the_assembly_task_plans_with_both_boards_mapped(db, tmp_path) -> None:
-    text = (ROOT / "tasks" / "assembly.yaml").read_text()
+    text = (ROOT / "tasks" / "assembly_uncalibrated.yaml").read_text()
     m = model(branch(db))
     db.apply({}, "calibration", "map both", models={"p_region": m, "a_region": m})
-    s = parse_task_text(text, str(ROOT / "tasks" / "assembly.yaml"), ROOT / "tasks")
+    s = parse_task_text(text, str(ROOT / "tasks" / "assembly_uncalibrated.yaml"), ROOT / "tasks")
     plan = Job(s, db).plan(HOME)
     assert plan.ok, plan.errors
     targets = [c for st in plan.steps for c in st.planned.targets]
     assert summary(targets) == "12 targets in mapped regions, 0 uncorrected"
+
+
+def test_a_tilted_map_corrects_picks_at_the_part_origin_and_moves_at_the_tcf(db, tmp_path) -> None:
+    """Eq. (4) of robline.plan.local_map: the tilt term is taken at the height of the point
+    that must land. A pick's goals (the cup on the part's top, 4 mm up, and 20 mm above
+    it) are all corrected for the part's origin on the board, a plain move for its TCF."""
+    tilt = (2e-3, -1e-3)  # [m/m]: 2 um sideways per mm up
+    m = model(branch(db), 0.0) | {"tilt_degree": 0, "height": 0.012, "tx": [tilt[0]],
+                                  "ty": [tilt[1]]}
+    db.apply({}, "calibration", "map p_region", models={"p_region": m})
+    steps = "  - pick: chip1\n  - movel: {to: chip1_grip, offset: [0, 0, 10]}\n"
+    plan = Job(script(tmp_path, steps), db).plan(HOME)
+    assert plan.ok, plan.errors
+    fk = Job(script(tmp_path, steps), db).robot.robot.fk
+    part_z = db.resolve("base", "chip1")[2, 3]
+    for label in ("pick chip1: to approach", "pick chip1: approach", "pick chip1: retract"):
+        (mo,) = motions(plan, label)
+        flange = fk(mo.q_goal)
+        delta = predict(m, flange, mo.q_goal, part_z)
+        assert np.linalg.norm(delta[:2]) == pytest.approx(0.0, abs=1e-12)  # on the board
+        assert np.abs(perturb(flange, delta) @ mo.T_e_tcf - mo.T_m_tcf_target).max() < 1e-9
+    (mv,) = motions(plan, "movel to chip1_grip")
+    flange = fk(mv.q_goal)
+    z = mv.T_m_tcf_target[2, 3]
+    assert z - part_z == pytest.approx(0.014)
+    delta = predict(m, flange, mv.q_goal, z)
+    assert delta[:2] == pytest.approx(0.014 * np.array(tilt), abs=1e-9)
+    assert np.abs(perturb(flange, delta) @ mv.T_e_tcf - mv.T_m_tcf_target).max() < 1e-9

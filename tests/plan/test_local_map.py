@@ -9,9 +9,10 @@ import math
 import numpy as np
 import pytest
 
-from robline.calibration.local_fit import CANDIDATES, Readings, fit, misses, parameters, select
+from robline.calibration.local_fit import (CANDIDATES, Readings, fit, misses, parameters, score,
+                                           select, tilt_degree)
 from robline.plan.local_map import (LocalMap, LocalMapError, as_map, compensate,
-                                           compensate_q, perturb, predict, unperturb)
+                                    compensate_q, perturb, predict, unperturb, xy_terms)
 from robline.geometry import se3
 
 MM, DEG = 1e-3, math.pi / 180
@@ -30,16 +31,25 @@ def joints_of(p_xy: np.ndarray) -> np.ndarray:
     return np.array([math.atan2(y, x), 3.0 * math.hypot(x, y), 0.0, 0.0])
 
 
+#: gauge posts: dots raised 25 mm above the board (for the tilt term, eq. 4)
+POSTS = {f"h{i}": np.array([x, y, 0.012 + 0.025]) for i, (x, y) in
+         enumerate([(0.27, -0.33), (0.41, -0.34), (0.34, -0.43), (0.27, -0.43)])}
+PLANE = 0.012  #: the board features' height [m]
+
+
 def true_map(model: str, rng: np.random.Generator, lever: bool, size: float = 2e-4,
-             eps: tuple[float, float] = (0.0, 0.0)) -> LocalMap:
-    """A random field of candidate `model` (coefficients about `size` m, dtheta ~0.1 deg)."""
+             eps: tuple[float, float] = (0.0, 0.0), tilt: int = -1) -> LocalMap:
+    """A random field of candidate `model` (coefficients about `size` m, dtheta ~0.1 deg;
+    a tilt of degree `tilt`, about 2 mrad, at the plane `PLANE`)."""
     coordinates, nx, nt = CANDIDATES[model]
-    n, m = (nx + 1) * (nx + 2) // 2, (nt + 1) * (nt + 2) // 2 - (1 if lever else 0)
+    n, m = xy_terms(coordinates, nx), (nt + 1) * (nt + 2) // 2 - (1 if lever else 0)
+    w = (tilt + 1) * (tilt + 2) // 2
     origin = (0.33, -0.38) if coordinates == "xy" else (-0.86, 1.5)
     return LocalMap(model, coordinates, nx, nt, not lever, origin,
                     0.1 if coordinates == "xy" else 0.3, tuple(rng.normal(0, size, n)),
                     tuple(rng.normal(0, size, n)), tuple(rng.normal(0, 2e-3, m)),
-                    {"camera": eps} if lever else {})
+                    {"camera": eps} if lever else {}, tilt, PLANE,
+                    tuple(rng.normal(0, 2e-3, w)), tuple(rng.normal(0, 2e-3, w)))
 
 
 def readings(truth: LocalMap, rng: np.random.Generator, noise: float = 0.0,
@@ -53,7 +63,7 @@ def readings(truth: LocalMap, rng: np.random.Generator, noise: float = 0.0,
             for t in TURNS:
                 T_nom = se3.pose(se3.rot_z(t) @ se3.rot_x(math.pi), p) @ se3.inv(T_E_V)
                 qk = joints_of(T_nom[:2, 3])
-                T_true = perturb(T_nom, predict(truth, T_nom, qk))
+                T_true = perturb(T_nom, predict(truth, T_nom, qk, float(p[2])))
                 pv = se3.inv(T_true @ T_e_true) @ np.append(p, 1.0)
                 T.append(T_nom)
                 v.append(pv[:2] + rng.normal(0.0, noise, 2))
@@ -63,7 +73,8 @@ def readings(truth: LocalMap, rng: np.random.Generator, noise: float = 0.0,
     return Readings.of(T, v, pf, T_E_V, names, q)
 
 
-@pytest.mark.parametrize("model", ["affine", "quadratic", "cubic", "joint_quadratic"])
+@pytest.mark.parametrize("model", ["affine", "quadratic", "cubic", "joint_quadratic",
+                                   "joint_harmonic"])
 @pytest.mark.parametrize("lever", [True, False])
 def test_a_known_field_is_recovered_exactly(model: str, lever: bool) -> None:
     rng = np.random.default_rng(7)
@@ -169,3 +180,109 @@ def test_stored_models_round_trip_and_bad_ones_are_named() -> None:
         LocalMap.from_json({"kind": "spline"})
     with pytest.raises(LocalMapError, match="not finite"):
         LocalMap.from_json(lm.to_json() | {"scale": -1.0})
+
+
+@pytest.mark.parametrize("model", ["affine", "joint_quadratic"])
+@pytest.mark.parametrize("tilt, posts", [(0, 2), (1, 3), (1, 4)])
+def test_a_tilt_is_recovered_exactly_from_raised_features(model: str, tilt: int,
+                                                          posts: int) -> None:
+    rng = np.random.default_rng(17)
+    truth = true_map(model, rng, True, eps=(0.2 * MM, -0.1 * MM), tilt=tilt)
+    raised = dict(list(POSTS.items())[:posts])
+    d = readings(truth, rng, features=FEATURES | raised)
+    coordinates = CANDIDATES[model][0]
+    assert d.z0 == pytest.approx(PLANE) and set(d.raised()) == set(raised)
+    assert tilt_degree(d, coordinates) == tilt
+    got = fit(d, model, True, origin=truth.origin)
+    assert got.tilt_degree == tilt and got.height == pytest.approx(PLANE)
+    for name in ("dx", "dy", "dtheta", "tx", "ty"):
+        assert np.allclose(getattr(got, name), getattr(truth, name), atol=1e-11, rtol=0), name
+    assert np.max(misses(got, d, "camera")) < 1e-12
+    # without the posts the planar map is the same and has no tilt
+    plane = fit(readings(truth, rng), model, True, origin=truth.origin)
+    assert plane.tilt_degree == -1 and np.allclose(plane.dx, truth.dx, atol=1e-11, rtol=0)
+
+
+def test_without_its_tilt_a_map_misses_raised_features_by_height_times_tilt() -> None:
+    rng = np.random.default_rng(19)
+    truth = true_map("affine", rng, True, tilt=0)
+    d = readings(truth, rng, features=FEATURES | POSTS)
+    posts = np.array([f in POSTS for f in d.feature])
+    flat = fit(d.subset(~posts), "affine", True)  # the board's features only: no tilt
+    expect = 0.025 * math.hypot(truth.tx[0], truth.ty[0])
+    assert flat.tilt_degree == -1
+    assert misses(flat, d.subset(posts), "camera") == pytest.approx(expect, rel=1e-3)
+    assert np.max(misses(fit(d, "affine", True, origin=truth.origin), d, "camera")) < 1e-12
+
+
+def test_raised_features_are_never_held_out_when_scoring() -> None:
+    rng = np.random.default_rng(23)
+    truth = true_map("quadratic", rng, True, tilt=1)
+    d = readings(truth, rng, noise=0.001 * MM, features=FEATURES | POSTS)
+    sc = score(d, "quadratic", True)
+    assert sc.rms is not None and sc.rms < 0.005 * MM
+    assert sc.parameters == parameters("quadratic", True, 1) == parameters("quadratic", True) + 6
+    sel = select(d, XY_ONLY)
+    assert sel.map.tilt_degree == 1
+    s = d.coords("xy")  # the same field, about another origin
+    assert np.abs(sel.map.tilt(s) - truth.tilt(s)).max() < 1e-4  # [m/m], 0.1 mrad
+
+
+def test_the_tilt_applies_at_the_height_of_the_point_that_lands() -> None:
+    rng = np.random.default_rng(29)
+    lm = true_map("joint_quadratic", rng, True, tilt=1)
+    flange = se3.pose(se3.rot_x(math.pi), (0.31, -0.36, 0.2))
+    q = joints_of(flange[:2, 3])
+    s = lm.coords(flange[:2, 3], q)[0]
+    at_plane = predict(lm, flange, q)
+    assert predict(lm, flange, q, PLANE) == pytest.approx(at_plane, abs=1e-15)
+    up = predict(lm, flange, q, PLANE + 0.020)
+    assert up[:2] - at_plane[:2] == pytest.approx(0.020 * lm.tilt(s), abs=1e-15)
+    assert up[2] == at_plane[2]
+    assert lm.delta_at(*s, PLANE + 0.020) == pytest.approx(tuple(up), abs=1e-15)
+    # compensation: the point at `height` (a part's origin 20 mm under the TCF) lands
+    T_e_vac = se3.trans(-0.054, -0.017, 0.130)
+    goal = se3.pose(se3.rot_z(0.4) @ se3.rot_x(math.pi), (0.31, -0.36, PLANE + 0.020))
+
+    def solve(T: np.ndarray) -> np.ndarray:
+        return joints_of((T @ se3.inv(T_e_vac))[:2, 3])
+
+    for height in (None, PLANE):
+        T_cmd = compensate(lm, goal, T_e_vac, solve, "vacuum", iterations=6, height=height)
+        fl = T_cmd @ se3.inv(T_e_vac)
+        z = goal[2, 3] if height is None else height
+        T_true = perturb(fl, predict(lm, fl, joints_of(fl[:2, 3]), z)) @ T_e_vac
+        assert np.abs(T_true - goal).max() < 1e-13, height
+
+
+def test_stored_models_with_a_tilt_round_trip_and_version_1_reads() -> None:
+    lm = true_map("joint_quadratic", np.random.default_rng(31), lever=True, tilt=1)
+    assert as_map(lm.to_json()) == lm
+    v1 = {k: v for k, v in lm.to_json().items() if k not in ("tilt_degree", "height", "tx", "ty")}
+    old = LocalMap.from_json(v1 | {"version": 1})
+    assert old.tilt_degree == -1 and old.dx == lm.dx
+    assert np.all(old.tilt((0.1, 0.2)) == 0.0)
+    with pytest.raises(LocalMapError, match="tilt degree 1 needs 3, 3"):
+        LocalMap.from_json(lm.to_json() | {"tx": [0.0]})
+    with pytest.raises(LocalMapError, match="version 3"):
+        LocalMap.from_json(lm.to_json() | {"version": 3})
+
+
+def test_the_harmonic_field_is_the_scaras_vectors_turning_with_its_joints() -> None:
+    """Eq. (5): c + Rz(q1) a + Rz(q1 + q2) b, dtheta constant."""
+    lm = LocalMap("joint_harmonic", "harmonic", 1, 0, False, (0.0, 0.0), 0.3,
+                  (1e-4, 2e-4, 3e-4), (-1e-4, 5e-5, 0.0), ())
+    q1, q2 = 0.7, -1.9
+    c, a, b = np.array([1e-4, -1e-4]), np.array([2e-4, 5e-5]), np.array([3e-4, 0.0])
+    expect = c + se3.rot_z(q1)[:2, :2] @ a + se3.rot_z(q1 + q2)[:2, :2] @ b
+    assert lm.delta((q1, q2)) == pytest.approx([*expect, 0.0], abs=1e-18)
+    assert lm.delta_at(q1, q2) == pytest.approx((*expect, 0.0), abs=1e-18)
+    assert as_map(lm.to_json()) == lm and lm.parameters == 6
+
+
+def test_selection_prefers_the_harmonic_map_for_a_harmonic_field() -> None:
+    rng = np.random.default_rng(37)
+    truth = true_map("joint_harmonic", rng, lever=True, size=5e-4, eps=(1e-4, 0.0))
+    d = readings(truth, rng, noise=0.005 * MM, repeats=2)
+    sel = select(d)
+    assert sel.map.model == "joint_harmonic", [(s.model, s.rms) for s in sel.scores]

@@ -15,7 +15,8 @@ ALLOWED_FILES = ("cli.py", "cli_*.py")
 #: what those files may import
 ALLOWED_MODULES = {"robline.sim", "robline.sim.score"}
 ALLOWED_NAMES = {"VirtualCell", "Placement", "PoseError", "placement_report", "robot_error",
-                 "tcf_error", "flange_now", "check_simulation", "SimulationConfigError"}
+                 "tcf_error", "flange_now", "check_simulation", "SimulationConfigError",
+                 "robot_errors", "table_iii"}
 #: spellings that reach into the truth
 #: a dynamic import of the virtual cell
 DYNAMIC = re.compile(r"(import_module|__import__)\(\s*['\"]robline\.sim")
