@@ -8,8 +8,9 @@ job (robot model, IK solver, collision world) then plan; (warm) plan again with
 the same job, as `robline run` does for each step it executes. It prints the
 median and spread of each, and the median share of the planning time spent in
 IK (planning goals and straight lines), Ruckig joint moves and collision checks,
-as `Job.plan` records them. `--mapped` stores a local error model (a joint_quadratic map of
-about 0.5 mm, on the arm branch the planner takes from home) for every region first, so
+as `Job.plan` records them. `--mapped` stores a local error model (a joint_harmonic map of
+about 0.5 mm with an affine tilt of 2 mrad, as the local_map stage makes them on the SCARA,
+on the arm branch the planner takes from home) for every region first, so
 that every goal in a region is pre-corrected (three IK solutions per goal instead of one).
 It is a benchmark: it asserts nothing.
 """
@@ -46,10 +47,10 @@ def _map_every_region(job: Job, q0) -> None:
         if rec.kind != "region" or "size" not in rec.attrs:
             continue
         sol = job.robot.ik_tcf(tcf_on_target(snap.resolve("base", name)), script_tool(job), q0)
-        lm = LocalMap("joint_quadratic", "joints", 2, 1, True,
-                      (float(sol.q[0]), float(sol.q[1])), 0.3,
-                      (4e-4, 1e-4, -2e-4, 5e-5, 0.0, 3e-5), (-3e-4, 2e-4, 1e-4, 0.0, -4e-5, 2e-5),
-                      (8e-4, 1e-4, -1e-4))
+        lm = LocalMap("joint_harmonic", "harmonic", 1, 0, False,  # as the stage makes them
+                      (float(sol.q[0]), float(sol.q[1])), 0.3, (4e-4, 1e-4, -2e-4),
+                      (-3e-4, 2e-4, 1e-4), (), {}, 1, float(snap.resolve("base", name)[2, 3]),
+                      (2e-3, 1e-4, -1e-4), (-1e-3, 5e-5, 0.0))
         models[name] = lm.to_json() | {"configuration": {"elbow": sol.configuration.elbow}}
     job.db.apply({}, "manual", "benchmark: a synthetic map of every region", models=models)
 

@@ -35,8 +35,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from robline.plan.local_map import (ARM_JOINTS, SCALES, LocalMap, LocalMapError, as_map,
-                                    basis, xy_design, xy_terms)
+from robline.plan.local_map import ARM_JOINTS, SCALES, LocalMap, LocalMapError, as_map
+from robline.plan.map_basis import basis, xy_design, xy_terms
 
 #: candidate name -> (coordinates, xy_degree, theta_degree), simplest first within each kind
 CANDIDATES: dict[str, tuple[str, int, int]] = {

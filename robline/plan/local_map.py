@@ -95,6 +95,7 @@ import numpy as np
 
 from robline.errors import RoblineError
 from robline.geometry import se3
+from robline.plan.map_basis import basis, exponents, xy_design, xy_terms
 
 KIND, VERSION = "local_map", 2  #: the `kind` and `version` of a stored model
 READS = (1, 2)  #: the versions `from_json` reads (1: without the tilt term)
@@ -108,41 +109,6 @@ COMPENSATE_ITERATIONS = 2
 class LocalMapError(RoblineError):
     """A local map cannot be fitted (too few readings, a degenerate set) or a stored model
     is malformed; the message says which and what to do."""
-
-
-def exponents(degree: int, constant: bool = True) -> list[tuple[int, int]]:
-    """Monomial exponents (i, j) of x^i y^j with i + j <= degree, by degree, then x first
-    (without (0, 0) unless `constant`)."""
-    return [(d - j, j) for d in range(0 if constant else 1, degree + 1) for j in range(d + 1)]
-
-
-def basis(u: np.ndarray, degree: int, constant: bool = True) -> np.ndarray:
-    """(N, n) monomials of `u` (N, 2) up to `degree`."""
-    u = np.atleast_2d(u)
-    cols = [u[:, 0] ** i * u[:, 1] ** j for i, j in exponents(degree, constant)]
-    return np.stack(cols, axis=1) if cols else np.zeros((len(u), 0))
-
-
-def xy_terms(coordinates: str, degree: int) -> int:
-    """Coefficients of each of dx, dy for a field of `coordinates` and `degree`."""
-    return 3 if coordinates == "harmonic" else len(exponents(degree))
-
-
-def xy_design(coordinates: str, s: np.ndarray, u: np.ndarray, degree: int
-              ) -> tuple[np.ndarray, np.ndarray]:
-    """(Jx, Jy), each (N, 2n): dx = Jx @ (c_x, c_y), dy = Jy @ (c_x, c_y) at coordinates s
-    (N, 2) [m | rad] (u their scaled offsets): monomials of u in dx and dy separately, or
-    eq. (5)'s turning vectors (`harmonic`, s the joints q1, q2)."""
-    if coordinates != "harmonic":
-        B = basis(u, degree)
-        z = np.zeros_like(B)
-        return np.hstack([B, z]), np.hstack([z, B])
-    s = np.atleast_2d(s)
-    q1, q12 = s[:, 0], s[:, 0] + s[:, 1]
-    one, zero = np.ones_like(q1), np.zeros_like(q1)
-    c1, s1, c2, s2 = np.cos(q1), np.sin(q1), np.cos(q12), np.sin(q12)
-    return (np.stack([one, c1, c2, zero, -s1, -s2], axis=1),
-            np.stack([zero, s1, s2, one, c1, c2], axis=1))
 
 
 @dataclass(frozen=True)
@@ -375,6 +341,6 @@ def compensate(model: LocalMap | Mapping[str, Any], T_m_tcf_goal: np.ndarray,
                         height=height)[0]
 
 
-__all__ = ["ARM_JOINTS", "COORDINATES", "READS", "xy_design", "xy_terms", "LocalMap", "LocalMapError", "SCALES", "as_map",
+__all__ = ["ARM_JOINTS", "COORDINATES", "READS", "LocalMap", "LocalMapError", "SCALES", "as_map",
            "basis", "compensate", "compensate_q", "exponents", "perturb", "predict",
-           "unperturb"]
+           "unperturb", "xy_design", "xy_terms"]

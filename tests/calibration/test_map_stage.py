@@ -4,6 +4,8 @@ over held-out features with the region's model lands within the paper's Table II
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -81,3 +83,30 @@ def test_a_missing_dot_or_a_failed_gate_changes_nothing(tmp_path) -> None:
     with pytest.raises(CalibrationError, match="feature 'p8'.*nothing was changed"):
         get_stage("local_map").run({"region": "p_region", "repeats": 1}, rig.context())
     assert rig.db.head() == head and rig.db.region_model("p_region") is None
+
+
+def test_moves_between_looks_that_would_collide_are_lifted(tmp_path) -> None:
+    """With the cell's collision check, a move between two looks that would drag the vacuum
+    (beside the camera, 20 mm above the board) through a tall part goes up and over."""
+    from robline.calibration.map_stage import plan_map
+    from robline.job.runner import stage_path_checker
+    from robline.robot.collision import CollisionWorld
+    from robline.trajectory.joint import plan_joint_move
+
+    rig = Rig(tmp_path, mapping_spec(), 1)
+    world = CollisionWorld.from_cell(rig.robot.robot, rig.db, tools=["camera", "vacuum"])
+    check = stage_path_checker(world)
+    context = rig.context(controller=False)
+    s = plan_map({"region": "p_region"}, replace(context, check_path=check))
+    lifted = [k for k in s.looks if k.via]
+    assert lifted and all(len(k.via) == 2 for k in lifted)
+    limits = rig.robot.robot.limits
+    q = s.q_approach
+    for k in s.looks:  # every move as run is clear
+        for goal in (*k.via, k.q):
+            check(plan_joint_move(q, goal, limits, s.speed).q, k.feature)
+            q = goal
+    for k in lifted:  # each lift raises the quill, the arm stays where it was
+        assert rig.robot.robot.fk(k.via[1])[2, 3] > rig.robot.robot.fk(k.q)[2, 3] + 0.015
+    # without a collision check nothing is lifted
+    assert not any(k.via for k in plan_map({"region": "p_region"}, context).looks)
