@@ -209,7 +209,7 @@ def _run(args: argparse.Namespace) -> int:
         with _signals(job, cell):
             result = job.run(cell, progress=lambda msg: print(msg, flush=True))
         placements = placement_report(cell)
-        errors = robot_errors(cell, job.robot, db.snapshot())
+        errors = robot_errors(cell, job.robot, db.snapshot()) if result.plan.ok else []
         report = _report(script, result, placements, args)
         report["robot_errors"] = [{"target": r.target, "region": r.region,
                                    "off_mm_mm_deg": _mm_deg(r.off), "on_mm_mm_deg": _mm_deg(r.on)}
@@ -243,8 +243,9 @@ def _mm_deg(e: tuple[float, float, float]) -> list[float]:
 
 
 def table_iii_lines(errors) -> list[str]:
-    """The paper's Table III: the robot's error at the job's contact configurations by
-    region, local compensation off and on (worst |Δ|, mean |Δ|, std of Δ)."""
+    """The paper's Table III: the robot's error at the targets in regions (the camera on
+    each, `robline.sim.robot_table`), local compensation off and on (worst |Δ|, mean |Δ|,
+    std of Δ), by region."""
     from robline.sim import table_iii
 
     rows = []

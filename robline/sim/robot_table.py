@@ -88,8 +88,11 @@ def robot_errors(cell: VirtualCell, robot: CellRobot, snap: Snapshot, tool: str 
         def solve(T: np.ndarray, conf: object, seed: np.ndarray = sol.q) -> np.ndarray:
             return robot.solver.solve_tcf(T, T_e_db, seed, conf).q
 
-        _, q_on, c = comp.goal(name, T_m_target, T_goal, T_e_db, tool, sol.q, sol.configuration,
-                               solve)
+        try:
+            _, q_on, c = comp.goal(name, T_m_target, T_goal, T_e_db, tool, sol.q,
+                                   sol.configuration, solve)
+        except RoblineError:
+            continue  # the corrected goal is out of reach: not a configuration to score
         rows.append(ConfigurationError(name, c.region if c.corrected else None,
                                        _error(truth.robot.fk(sol.q) @ T_e_true, T_goal),
                                        _error(truth.robot.fk(q_on) @ T_e_true, T_goal)))
