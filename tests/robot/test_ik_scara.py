@@ -75,10 +75,14 @@ def test_every_branch_of_solve_all_reaches_within_limits(scara: RobotModel, ik: 
     rng = np.random.default_rng(SEED + 2)
     both = 0
     for _ in range(N_POSES):
-        T = scara.fk(scara.random_configuration(rng)).copy()
+        q = scara.random_configuration(rng)
+        T = scara.fk(q).copy()
         sols = ik.solve_all(T, seed=scara.random_configuration(rng))
-        assert 1 <= len(sols) <= 2
+        assert len(sols) <= 2  # one per elbow branch at most
         assert len({s.configuration.elbow for s in sols}) == len(sols)
+        # the configuration that made T is within limits: its branch is among them
+        # (shoulder, elbow, quill; the wrist may differ by a turn)
+        assert any(np.abs(s.q[:3] - q[:3]).max() < 1e-9 for s in sols)
         for s in sols:
             assert_reaches(scara, s.q, T)
         both += len(sols) == 2

@@ -510,9 +510,11 @@ def test_wrist_singularity(ur5, ik):
             assert_reaches(ur5, s.q, T)
         singular = [s for s in sols if abs(math.sin(s.q[4])) < 1e-12]
         arms = [(s.configuration.shoulder, s.configuration.elbow) for s in singular]
-        assert 1 <= len(arms) == len(set(arms))  # both wrist branches coincide: reported once
+        assert len(arms) == len(set(arms))  # both wrist branches coincide: reported once
         b = ik.solve_batch(T[None], seed)
         assert b.ok[0] and np.abs(b.q[0] - sol.q).max() < 1e-9
+        # the nearest solution (singular, from the same seed) is among them
+        assert (sol.configuration.shoulder, sol.configuration.elbow) in arms
         back = ik.solve(T, q)
         assert np.abs(back.q - q).max() < SEED_TOL
     assert kept > 80
