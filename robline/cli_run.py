@@ -210,10 +210,7 @@ def _run(args: argparse.Namespace) -> int:
             result = job.run(cell, progress=lambda msg: print(msg, flush=True))
         placements = placement_report(cell)
         errors = robot_errors(cell, job.robot, db.snapshot()) if result.plan.ok else []
-        report = _report(script, result, placements, args)
-        report["robot_errors"] = [{"target": r.target, "region": r.region,
-                                   "off_mm_mm_deg": _mm_deg(r.off), "on_mm_mm_deg": _mm_deg(r.on)}
-                                  for r in errors]
+        report = _report(script, result, placements, errors, args)
     if not result.plan.ok:
         _print_errors(result.plan.errors)
         print(f"{args.task}: {len(result.plan.errors)} problem(s); nothing moved", file=sys.stderr)
@@ -308,7 +305,7 @@ def _print_run(result: RunResult, placements, placed_parts: set[str]) -> None:
     print(f"\n{sum(p.met for p in placed)} of {len(placed)} placed parts within tolerance")
 
 
-def _report(script: TaskScript, result: RunResult, placements, args) -> dict:
+def _report(script: TaskScript, result: RunResult, placements, errors, args) -> dict:
     return {
         "task": script.name, "source": script.source, "seed": args.seed,
         "ok": result.ok, "stopped": result.stopped,
@@ -329,4 +326,7 @@ def _report(script: TaskScript, result: RunResult, placements, args) -> dict:
                         "tolerance_deg": None if p.tolerance_orientation is None
                         else p.tolerance_orientation / DEG,
                         "met": p.met, "note": p.note} for p in placements],
+        "robot_errors": [{"target": r.target, "region": r.region,
+                          "off_mm_mm_deg": _mm_deg(r.off), "on_mm_mm_deg": _mm_deg(r.on)}
+                         for r in errors],
     }

@@ -45,7 +45,6 @@ from robline.calibration.moves import (APPROACH, SPEED_SCALE, Mover, check_chain
 from robline.calibration.options import Gates, StageOptions
 from robline.calibration.stage import CalibrationError, CalibrationStage, Correction, StageContext
 from robline.calibration.tcf_math import MAX_TILT, MIN_MOVE, MIN_ROTATION, check_triple
-from robline.errors import RoblineError
 from robline.geometry import se3
 from robline.plan.targets import lift, tcf_on_target
 from robline.sensors.camera import CameraError, CameraModel, find_dot
@@ -216,16 +215,12 @@ class CameraTcfStage(CalibrationStage):
         return setup.q_retract
 
     def run(self, options: dict[str, Any], context: StageContext) -> Correction:
-        if context.controller is None:
-            raise CalibrationError("camera_tcf: running needs a controller")
+        ctrl = context.running("camera_tcf")
         t_start = time.perf_counter()
         setup = plan_camera(options, context)
         _check_moves(context, setup)
-        robot, ctrl = context.robot, context.controller
-        try:
-            camera = ctrl.sensor(setup.tool)
-        except RoblineError as exc:
-            raise CalibrationError(f"camera_tcf: {exc}") from None
+        robot = context.robot
+        camera = context.sensor("camera_tcf", setup.tool)
         mover = Mover(robot, ctrl, setup.speed, context.check_path)
         capture_time = [0.0]
 

@@ -66,9 +66,9 @@ class Readings:
     ey: np.ndarray
     r: np.ndarray
     feature: tuple[str, ...]
+    h: np.ndarray
+    z0: float
     q: np.ndarray | None = None
-    h: np.ndarray | None = None
-    z0: float = 0.0
 
     @classmethod
     def of(cls, T_m_e: Sequence[np.ndarray], v: Sequence[Sequence[float]],
@@ -93,21 +93,16 @@ class Readings:
         else:
             plane = float(z0)
         return cls(np.array(p), np.array(a), R[:, :, 0], R[:, :, 1], np.array(r),
-                   tuple(feature), qa, z - plane, plane)
+                   tuple(feature), z - plane, plane, qa)
 
     def subset(self, keep: np.ndarray) -> Readings:
         return Readings(self.p[keep], self.a[keep], self.ex[keep], self.ey[keep], self.r[keep],
-                        tuple(f for f, k in zip(self.feature, keep) if k),
-                        None if self.q is None else self.q[keep], self.heights[keep], self.z0)
-
-    @property
-    def heights(self) -> np.ndarray:
-        """h (N,) [m]: each reading's feature above the map's plane."""
-        return np.zeros(len(self.feature)) if self.h is None else self.h
+                        tuple(f for f, k in zip(self.feature, keep) if k), self.h[keep],
+                        self.z0, None if self.q is None else self.q[keep])
 
     def raised(self) -> list[str]:
         """The features raised above (or below) the plane by more than `RAISED`."""
-        return list(dict.fromkeys(f for f, h in zip(self.feature, self.heights)
+        return list(dict.fromkeys(f for f, h in zip(self.feature, self.h)
                                   if abs(h) > RAISED))
 
     def coords(self, coordinates: str) -> np.ndarray:
@@ -140,7 +135,7 @@ def _predicted(lm: LocalMap, d: Readings, camera: str | None) -> np.ndarray:
     """Eq. (3)'s right side, with eq. (4), for the readings (N, 2) [m]."""
     s = d.coords(lm.coordinates)
     dl = lm.delta(s)
-    dl[:, :2] += (d.heights + d.z0 - lm.height)[:, None] * lm.tilt(s)
+    dl[:, :2] += (d.h + d.z0 - lm.height)[:, None] * lm.tilt(s)
     eps = lm.tcf.get(camera or "", (0.0, 0.0))
     lever = d.a + eps[0] * d.ex + eps[1] * d.ey
     c, s = np.cos(dl[:, 2]), np.sin(dl[:, 2])
@@ -177,7 +172,7 @@ def fit(d: Readings, model: str, lever: bool = True, camera: str = "camera",
     nz = tilt_degree(d, coordinates) if tilt is None else tilt
     Jx, Jy = xy_design(coordinates, s, u, nx)
     C = basis(u, nt, not lever)
-    Tz = (d.heights[:, None] * basis(u, nz)) if nz >= 0 else np.zeros((len(d), 0))
+    Tz = (d.h[:, None] * basis(u, nz)) if nz >= 0 else np.zeros((len(d), 0))
     n, m, N = Jx.shape[1] // 2, C.shape[1], len(d)
     w = Tz.shape[1]
     k = parameters(model, lever, nz)

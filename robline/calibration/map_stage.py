@@ -246,8 +246,9 @@ def plan_map(options: dict[str, Any], context: StageContext) -> MapSetup:
     first, last = looks[0], looks[-1]
     q_approach = _ik(robot, lift(first.T_m_v, APPROACH), cam, context.q, conf,
                      f"the approach above {first.feature!r}")[0]
-    looks = _lifted(looks, q_approach, lift(first.T_m_v, APPROACH), context, cam, conf, speed)
     q_retract = _ik(robot, lift(last.T_m_v, APPROACH), cam, last.q, conf, "the retract")[0]
+    looks = _checked(looks, q_approach, lift(first.T_m_v, APPROACH), q_retract, context, cam,
+                     conf, speed)
     setup = MapSetup(region, cam, int(round(search / cam_model.pixel_size_xy[0])), features,
                      holdout, turns, repeats, candidates, lever, gates, speed, conf, T_e_v,
                      cam_model, p_m, q_approach, looks, q_retract, skipped)
@@ -255,18 +256,21 @@ def plan_map(options: dict[str, Any], context: StageContext) -> MapSetup:
     return setup
 
 
-def _lifted(looks: list[Look], q0: np.ndarray, T0: np.ndarray, context: StageContext, cam: str,
-            conf: Configuration, speed: float) -> list[Look]:
-    """The looks, each move between them that would collide (the vacuum beside the camera
-    skims a tall part at the camera's working height) made through two configurations
-    lifted by `APPROACH`: above where it leaves and above where it goes. Without a
-    collision check (`context.check_path` None) the looks are returned as they are."""
+def _checked(looks: list[Look], q_approach: np.ndarray, T_approach: np.ndarray,
+             q_retract: np.ndarray, context: StageContext, cam: str, conf: Configuration,
+             speed: float) -> list[Look]:
+    """The looks, every move of the stage collision-checked (`context.check_path`; none:
+    the looks as they are). A move between two looks that would collide (the vacuum
+    beside the camera skims a tall part at the camera's working height) is made through
+    two configurations lifted by `APPROACH`: above where it leaves and above where it
+    goes; one that still collides is a CalibrationError naming it."""
     check = context.check_path
     if check is None:
         return looks
     robot, limits = context.robot, context.robot.robot.limits
+    check_chain(context, [(q_approach, f"the approach above {looks[0].feature!r}")], speed)
     out: list[Look] = []
-    q, T = q0, T0
+    q, T = q_approach, T_approach
     for k in looks:
         what = f"the camera over {k.feature!r} at {math.degrees(k.turn):g} deg"
         try:
@@ -275,8 +279,12 @@ def _lifted(looks: list[Look], q0: np.ndarray, T0: np.ndarray, context: StageCon
         except RoblineError:
             up = (_ik(robot, lift(T, APPROACH), cam, q, conf, f"the lift before {what}")[0],
                   _ik(robot, lift(k.T_m_v, APPROACH), cam, k.q, conf, f"the lift above {what}")[0])
-            out.append(replace(k, via=up))  # check_chain checks the lifted moves
+            check_chain(context, [(up[0], f"a lift on the way to {what}"),
+                                  (up[1], f"a lift on the way to {what}"), (k.q, what)],
+                        speed, q)
+            out.append(replace(k, via=up))
         q, T = k.q, k.T_m_v
+    check_chain(context, [(q_retract, "the retract")], speed, q)
     return out
 
 
@@ -294,36 +302,20 @@ def _check_design(s: MapSetup, robot: Any) -> None:
                                f"of {s.region!r} cannot determine any model ({why})")
 
 
-def _chain(s: MapSetup) -> list[tuple[np.ndarray, str]]:
-    out = [(s.q_approach, f"the approach above {s.looks[0].feature!r}")]
-    for k in s.looks:
-        what = f"the camera over {k.feature!r} at {math.degrees(k.turn):g} deg"
-        out += [(v, f"a lift on the way to {what}") for v in k.via]
-        out.append((k.q, what))
-    return out + [(s.q_retract, "the retract")]
-
-
 class LocalMapStage(CalibrationStage):
     """The local map stage (module docstring)."""
 
     name = STAGE
 
     def check(self, options: dict[str, Any], context: StageContext) -> np.ndarray:
-        s = plan_map(options, context)
-        check_chain(context, _chain(s), s.speed)
-        return s.q_retract
+        return plan_map(options, context).q_retract  # planning checks every move
 
     def run(self, options: dict[str, Any], context: StageContext) -> Correction:
-        if context.controller is None:
-            raise CalibrationError(f"{STAGE}: running needs a controller")
+        ctrl = context.running(STAGE)
         t_start = time.perf_counter()
-        s = plan_map(options, context)
-        check_chain(context, _chain(s), s.speed)
-        robot, ctrl = context.robot, context.controller
-        try:
-            camera = ctrl.sensor(s.camera)
-        except RoblineError as exc:
-            raise CalibrationError(f"{STAGE}: {exc}") from None
+        s = plan_map(options, context)  # every move checked before the first one
+        robot = context.robot
+        camera = context.sensor(STAGE, s.camera)
         mover = Mover(robot, ctrl, s.speed, context.check_path)
         mover.go(s.q_approach, f"the approach above {s.looks[0].feature!r}")
         readings: list[dict[str, Any]] = []

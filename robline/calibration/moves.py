@@ -38,12 +38,14 @@ def turn_about(T_m_point: np.ndarray, angle: float) -> np.ndarray:
     return T_m_point @ se3.pose(se3.rot_z(angle), (0.0, 0.0, 0.0)) @ se3.inv(T_m_point)
 
 
-def check_chain(context: Any, chain: list[tuple[np.ndarray, str]], scale: float) -> None:
-    """Plan the joint moves from `context.q` through `chain` ((joints, what) in order) and
-    check each for collisions with `context.check_path`, before anything moves."""
+def check_chain(context: Any, chain: list[tuple[np.ndarray, str]], scale: float,
+                q0: np.ndarray | None = None) -> None:
+    """Plan the joint moves from `q0` (default `context.q`) through `chain` ((joints, what)
+    in order) and check each for collisions with `context.check_path`, before anything
+    moves."""
     if context.check_path is None:
         return
-    q = np.asarray(context.q, dtype=float)
+    q = np.asarray(context.q if q0 is None else q0, dtype=float)
     for goal, what in chain:
         try:
             traj = plan_joint_move(q, goal, context.robot.robot.limits, scale)

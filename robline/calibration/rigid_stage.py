@@ -180,13 +180,12 @@ class RigidBodyStage(CalibrationStage):
         return s.q_retract
 
     def run(self, options: dict[str, Any], context: StageContext) -> Correction:
-        if context.controller is None:
-            raise CalibrationError("rigid_body: running needs a controller")
+        ctrl = context.running("rigid_body")
         t_start = time.perf_counter()
         s = plan_rigid(options, context)
         check_chain(context, _chain(s), s.speed)
-        robot, ctrl = context.robot, context.controller
-        camera = ctrl.sensor(s.camera)
+        robot = context.robot
+        camera = context.sensor("rigid_body", s.camera)
         model = CameraModel.from_tool(robot.tools[s.camera].params)
         T_e_v = robot.T_e_tcf(s.camera)
         mover = Mover(robot, ctrl, s.speed, context.check_path)

@@ -49,6 +49,22 @@ class StageContext:
     q: np.ndarray
     check_path: Callable[[np.ndarray, str], None] | None = None
 
+    def running(self, stage: str) -> Any:
+        """The controller to run `stage` on; CalibrationError while only checking."""
+        if self.controller is None:
+            raise CalibrationError(f"{stage}: running needs a controller")
+        return self.controller
+
+    def sensor(self, stage: str, name: str, hint: str = "") -> Any:
+        """The controller's sensor `name` for `stage`; a controller that has none is a
+        CalibrationError naming the stage (and `hint`, e.g. "; nothing moved")."""
+        try:
+            return self.running(stage).sensor(name)
+        except CalibrationError:
+            raise
+        except RoblineError as exc:
+            raise CalibrationError(f"{stage}: {exc}{hint}") from None
+
 
 class CalibrationStage(ABC):
     """One calibration procedure (camera TCF, tablet TCF, Z touch-off, rigid body, local map)."""

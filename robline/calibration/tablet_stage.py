@@ -39,7 +39,6 @@ from robline.calibration.options import Gates, StageOptions
 from robline.calibration.stage import CalibrationError, CalibrationStage, Correction, StageContext
 from robline.calibration.tablet_result import TabletConfig, TabletSetup, tablet_correction
 from robline.calibration.tcf_math import MAX_TILT, MIN_MOVE, MIN_ROTATION, check_triple
-from robline.errors import RoblineError
 from robline.geometry import se3
 from robline.plan.targets import lift, tcf_on_target
 from robline.sensors.tablet import TabletError
@@ -188,16 +187,12 @@ class TabletTcfStage(CalibrationStage):
         return setup.q_retract
 
     def run(self, options: dict[str, Any], context: StageContext) -> Correction:
-        if context.controller is None:
-            raise CalibrationError("tablet_tcf: running needs a controller")
+        ctrl = context.running("tablet_tcf")
         t_start = time.perf_counter()
         setup = plan_tablet(options, context)  # planned once, checked before any motion
         _check_moves(context, setup)
-        robot, ctrl = context.robot, context.controller
-        try:
-            tablet = ctrl.sensor(setup.tablet)
-        except RoblineError as exc:
-            raise CalibrationError(f"tablet_tcf: {exc}") from None
+        robot = context.robot
+        tablet = context.sensor("tablet_tcf", setup.tablet)
         if tablet.probe != setup.probe or tablet.frame != setup.tablet:
             raise CalibrationError(f"tablet_tcf: the tablet reads the probe {tablet.probe!r} in "
                                    f"{tablet.frame!r}, not {setup.probe!r} in {setup.tablet!r}")

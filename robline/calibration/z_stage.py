@@ -176,18 +176,12 @@ class TcfZStage(CalibrationStage):
         return s.q_retract
 
     def run(self, options: dict[str, Any], context: StageContext) -> Correction:
-        if context.controller is None:
-            raise CalibrationError("tcf_z: running needs a controller")
+        ctrl = context.running("tcf_z")
         t_start = time.perf_counter()
         s = plan_z(options, context)
         _check_moves(context, s)
-        robot, ctrl = context.robot, context.controller
-        cam = None
-        if s.camera is not None:
-            try:
-                cam = ctrl.sensor(s.camera)
-            except RoblineError as exc:
-                raise CalibrationError(f"tcf_z: {exc}; nothing moved") from None
+        robot = context.robot
+        cam = None if s.camera is None else context.sensor("tcf_z", s.camera, "; nothing moved")
         mover = Mover(robot, ctrl, s.speed, context.check_path)
         heights = _touch_offs(s, robot, ctrl, mover) if s.touch else []
         curve: list[float] = []

@@ -169,7 +169,8 @@ class LocalMap:
 
     @cached_property
     def _terms(self) -> tuple[list[tuple[int, int, float, float]], list[tuple[int, int, float]]]:
-        xy = [(i, j, cx, cy) for (i, j), cx, cy in zip(exponents(self.xy_degree), self.dx, self.dy)]
+        xy = [] if self.coordinates == "harmonic" else [  # harmonic: eq. (5) in delta_at
+            (i, j, cx, cy) for (i, j), cx, cy in zip(exponents(self.xy_degree), self.dx, self.dy)]
         th = [(i, j, c) for (i, j), c in
               zip(exponents(self.theta_degree, self.theta_constant), self.dtheta)]
         return xy, th
@@ -193,7 +194,6 @@ class LocalMap:
             c1, n1, c2, n2 = math.cos(s0), math.sin(s0), math.cos(s0 + s1), math.sin(s0 + s1)
             dx = cx + ax * c1 - ay * n1 + bx * c2 - by * n2
             dy = cy + ax * n1 + ay * c1 + bx * n2 + by * c2
-            xy = []
         for i, j, cx, cy in xy:
             m = u ** i * v ** j
             dx += cx * m
