@@ -241,8 +241,11 @@ def map_report(data: dict[str, Any]) -> list[str]:
                 f"{mm(held['worst'])}, RMS {mm(held['rms'])} mm" if held else ""),
              table(["feature", "RMS miss [mm]", ""], feats, right=[1])]
     if data.get("tcf"):
-        lines.append("camera lever correction in this region: " + "; ".join(
-            f"{k} x {v[0] * TO_MM:+.4f} y {v[1] * TO_MM:+.4f} mm" for k, v in data["tcf"].items()))
+        lines.append("camera correction in this region: " + "; ".join(
+            f"{k} lever x {v[0] * TO_MM:+.4f} y {v[1] * TO_MM:+.4f} mm"
+            + (f", yaw {math.degrees(v[2]):+.4f} deg (from the looks at offsets)" if len(v) > 2
+               else ", yaw not fitted (no looks at offsets)")
+            for k, v in data["tcf"].items()))
     tilt = data.get("tilt") or {}
     lines.append(
         f"quill tilt ({'constant' if tilt['degree'] == 0 else 'affine'}, from raised features "

@@ -11,6 +11,10 @@ no other term than its constant), affine (9; 10), quadratic (15; 16), cubic (23;
 joints: joint_harmonic (7; 8: eq. 5 of `robline.plan.local_map`, the SCARA's own error
 form, dtheta constant), joint_affine (9; 10), joint_quadratic (15; 16), joint_cubic (23; 24).
 
+Camera yaw (`yaw`, with `lever`): psi of `robline.plan.local_map`, one more parameter,
+determined only by looks that put the dot at offsets in the image (without them the
+design is singular and the fit refuses it).
+
 Tilt (eq. 4): readings of features raised above the map's plane (`RAISED`: beyond the
 camera's depth of field, a dot on a gauge post) add (z - z0) (tx, ty)(u) to eq. (3), fitted
 with the rest: constant with one or two raised features, affine in u with three or more
@@ -58,7 +62,9 @@ class Readings:
     flange's X and Y axes in the base plane `ex`, `ey` (each (N, 2)), misses `r` (N, 2)
     [m], the nominal joints `q` (N, nq) [rad | m] (None: xy maps only), which feature
     each reading is of, and its height above the map's plane `h` (N,) [m] (eq. 4; the
-    plane `z0` [m] in the base frame)."""
+    plane `z0` [m] in the base frame); `w` (N, 2) [m] the seen offset of the dot from the
+    TCF in base axes (the camera yaw's lever) and `zv` (N,) the sign of the vision frame's Z
+    along the base Z (-1 looking down: a turn psi about Z_v is -psi about the base Z)."""
 
     p: np.ndarray
     a: np.ndarray
@@ -69,6 +75,8 @@ class Readings:
     h: np.ndarray
     z0: float
     q: np.ndarray | None = None
+    w: np.ndarray | None = None
+    zv: np.ndarray | None = None
 
     @classmethod
     def of(cls, T_m_e: Sequence[np.ndarray], v: Sequence[Sequence[float]],
@@ -78,11 +86,14 @@ class Readings:
         """From nominal flange poses (and their joints `q`), the dot in v (X, Y) [m] and the
         features' positions in m [m] (the database's), with the calibrated camera TCF; `z0`
         the map's plane [m] (None: the median of the features' heights)."""
-        p, a, r = [], [], []
+        p, a, r, w, zv = [], [], [], [], []
         for T, (x, y), pf in zip(T_m_e, v, p_feature):
-            lever = T[:3, :3] @ (T_e_v[:3, :3] @ np.array([x, y, 0.0]) + T_e_v[:3, 3])
+            seen = T[:3, :3] @ (T_e_v[:3, :3] @ np.array([x, y, 0.0]))
+            zv.append(1.0 if (T[:3, :3] @ T_e_v[:3, 2])[2] >= 0.0 else -1.0)
+            lever = seen + T[:3, :3] @ T_e_v[:3, 3]
             p.append(T[:2, 3])
             a.append(lever[:2])
+            w.append(seen[:2])
             r.append(np.asarray(pf, dtype=float)[:2] - T[:2, 3] - lever[:2])
         R = np.array([T[:2, :2] for T in T_m_e])
         qa = None if q is None else np.array(q, dtype=float)
@@ -93,12 +104,20 @@ class Readings:
         else:
             plane = float(z0)
         return cls(np.array(p), np.array(a), R[:, :, 0], R[:, :, 1], np.array(r),
-                   tuple(feature), z - plane, plane, qa)
+                   tuple(feature), z - plane, plane, qa, np.array(w).reshape(-1, 2), np.array(zv))
 
     def subset(self, keep: np.ndarray) -> Readings:
         return Readings(self.p[keep], self.a[keep], self.ex[keep], self.ey[keep], self.r[keep],
                         tuple(f for f, k in zip(self.feature, keep) if k), self.h[keep],
-                        self.z0, None if self.q is None else self.q[keep])
+                        self.z0, None if self.q is None else self.q[keep],
+                        None if self.w is None else self.w[keep],
+                        None if self.zv is None else self.zv[keep])
+
+    def seen(self) -> tuple[np.ndarray, np.ndarray]:
+        """`w` (zeros if not given) and `zv` (-1 if not given)."""
+        n = len(self)
+        return (np.zeros((n, 2)) if self.w is None else self.w,
+                -np.ones(n) if self.zv is None else self.zv)
 
     def raised(self) -> list[str]:
         """The features raised above (or below) the plane by more than `RAISED`."""
@@ -138,32 +157,42 @@ def _predicted(lm: LocalMap, d: Readings, camera: str | None) -> np.ndarray:
     dl[:, :2] += (d.h + d.z0 - lm.height)[:, None] * lm.tilt(s)
     eps = lm.tcf.get(camera or "", (0.0, 0.0))
     lever = d.a + eps[0] * d.ex + eps[1] * d.ey
+    if len(eps) > 2:  # the camera's yaw turns the seen offset: (Rz(zv psi) - I) w
+        w, zv = d.seen()
+        cp, sp = math.cos(eps[2]) - 1.0, zv * math.sin(eps[2])
+        lever = lever + np.stack([cp * w[:, 0] - sp * w[:, 1], sp * w[:, 0] + cp * w[:, 1]], axis=1)
     c, s = np.cos(dl[:, 2]), np.sin(dl[:, 2])
     lx, ly = lever[:, 0], lever[:, 1]
     return np.stack([dl[:, 0] + c * lx - s * ly - d.a[:, 0],
                      dl[:, 1] + s * lx + c * ly - d.a[:, 1]], axis=1)
 
 
+def residuals(model: LocalMap, d: Readings, camera: str | None = None) -> np.ndarray:
+    """r_k - model_k (N, 2) [m]: where the compensated camera (`camera`: the tool the map's
+    lever correction is filed under) would miss each reading's dot."""
+    return d.r - _predicted(as_map(model), d, camera)
+
+
 def misses(model: LocalMap, d: Readings, camera: str | None = None) -> np.ndarray:
-    """|r_k - model_k| [m]: where the compensated camera (`camera`: the tool the map's lever
-    correction is filed under) would miss each reading's dot."""
-    lm = as_map(model)
-    return np.linalg.norm(d.r - _predicted(lm, d, camera), axis=1)
+    """|`residuals`| [m]."""
+    return np.linalg.norm(residuals(model, d, camera), axis=1)
 
 
-def parameters(model: str, lever: bool, tilt: int = -1) -> int:
+def parameters(model: str, lever: bool, tilt: int = -1, yaw: bool = False) -> int:
     coordinates, nx, nt = CANDIDATES[model]
     n = xy_terms(coordinates, nx)
     m = (nt + 1) * (nt + 2) // 2 - (1 if lever else 0)
-    return 2 * n + m + (2 if lever else 0) + (tilt + 1) * (tilt + 2)
+    return (2 * n + m + (2 if lever else 0) + (1 if lever and yaw else 0)
+            + (tilt + 1) * (tilt + 2))
 
 
 def fit(d: Readings, model: str, lever: bool = True, camera: str = "camera",
-        origin: Sequence[float] | None = None, tilt: int | None = None) -> LocalMap:
+        origin: Sequence[float] | None = None, tilt: int | None = None,
+        yaw: bool = False) -> LocalMap:
     """Least squares of eq. (3) (with eq. 4) for candidate `model` (linear, then
-    Gauss-Newton); `lever` fits the camera's lever correction (filed under `camera`);
-    `origin` (default: the readings' mean) in the candidate's coordinates; `tilt` the tilt
-    term's degree (None: `tilt_degree`)."""
+    Gauss-Newton); `lever` fits the camera's lever correction (filed under `camera`), and
+    `yaw` with it the camera's yaw psi; `origin` (default: the readings' mean) in the
+    candidate's coordinates; `tilt` the tilt term's degree (None: `tilt_degree`)."""
     coordinates, nx, nt = CANDIDATES[model]
     s = d.coords(coordinates)
     scale = SCALES[coordinates]
@@ -175,7 +204,8 @@ def fit(d: Readings, model: str, lever: bool = True, camera: str = "camera",
     Tz = (d.h[:, None] * basis(u, nz)) if nz >= 0 else np.zeros((len(d), 0))
     n, m, N = Jx.shape[1] // 2, C.shape[1], len(d)
     w = Tz.shape[1]
-    k = parameters(model, lever, nz)
+    yaw = yaw and lever
+    k = parameters(model, lever, nz, yaw)
     if 2 * N < k:
         raise LocalMapError(f"a {model} map has {k} parameters; {N} readings give only "
                             f"{2 * N} equations: map more features or yaws")
@@ -183,18 +213,25 @@ def fit(d: Readings, model: str, lever: bool = True, camera: str = "camera",
     E = np.block([[d.ex[:, :1], d.ey[:, :1]], [d.ex[:, 1:], d.ey[:, 1:]]]) if lever else None
     c = np.zeros(k)
     ax, ay = d.a[:, 0], d.a[:, 1]
+    (wx, wy), zv = d.seen()[0].T, d.seen()[1]
     rr = np.concatenate([d.r[:, 0], d.r[:, 1]])
     for _ in range(GN_ITERATIONS):
         th = C @ c[2 * n:2 * n + m]
         eps = c[2 * n + m:2 * n + m + 2] if lever else np.zeros(2)
+        psi = float(c[2 * n + m + 2]) if yaw else 0.0
         tx, ty = c[k - 2 * w:k - w], c[k - w:]
         lx, ly = ax + eps[0] * d.ex[:, 0] + eps[1] * d.ey[:, 0], ay + eps[0] * d.ex[:, 1] + eps[1] * d.ey[:, 1]
+        cp, sp = math.cos(psi), zv * math.sin(psi)
+        lx, ly = lx + (cp - 1.0) * wx - sp * wy, ly + sp * wx + (cp - 1.0) * wy  # (Rz(zv psi) - I) w
         cs, sn = np.cos(th), np.sin(th)
         gx, gy = -sn * lx - cs * ly, cs * lx - sn * ly  # d/dtheta of Rz(theta) lever
         cols = [np.block([[Jx, gx[:, None] * C], [Jy, gy[:, None] * C]])]
         if E is not None:  # d/d eps of Rz(theta) R eps
             cols.append(np.vstack([cs[:, None] * E[:N] - sn[:, None] * E[N:],
                                    sn[:, None] * E[:N] + cs[:, None] * E[N:]]))
+        if yaw:  # d/d psi of Rz(theta) Rz(zv psi) w
+            px, py = zv * (-sp * wx - cp * wy), zv * (cp * wx - sp * wy)
+            cols.append(np.concatenate([cs * px - sn * py, sn * px + cs * py])[:, None])
         if w:
             cols.append(np.block([[Tz, zt], [zt, Tz]]))
         J = np.hstack(cols)
@@ -204,12 +241,14 @@ def fit(d: Readings, model: str, lever: bool = True, camera: str = "camera",
         if not cond < MAX_CONDITION:
             raise LocalMapError(f"the readings do not determine a {model} map (condition "
                                 f"{cond:.3g}): look at more features, or at each with more "
-                                "than one camera yaw")
+                                "than one camera yaw" + (", with the dot at offsets in the image"
+                                                         if yaw else ""))
         step = np.linalg.lstsq(J, rr - pred, rcond=None)[0]
         c = c + step
         if np.max(np.abs(step)) < GN_TOL:
             break
-    tcf = {camera: (float(c[2 * n + m]), float(c[2 * n + m + 1]))} if lever else {}
+    tcf = {camera: tuple(float(v) for v in c[2 * n + m:2 * n + m + (3 if yaw else 2)])
+           } if lever else {}
     return LocalMap(model, coordinates, nx, nt, not lever, (float(o[0]), float(o[1])),
                     float(scale), tuple(float(v) for v in c[:n]),
                     tuple(float(v) for v in c[n:2 * n]),
@@ -231,15 +270,15 @@ class Score:
     why: str = ""
 
 
-def score(d: Readings, model: str, lever: bool = True) -> Score:
+def score(d: Readings, model: str, lever: bool = True, yaw: bool = False) -> Score:
     """Leave one feature out, for one candidate (module docstring); every fold's map has
     the origin of the whole set (so the folds differ only by the data left out)."""
     coordinates = CANDIDATES[model][0]
     if coordinates != "xy" and d.q is None:
-        return Score(model, parameters(model, lever), None, None, None,
+        return Score(model, parameters(model, lever, yaw=yaw), None, None, None,
                      "no joints given with the readings")
     nz = tilt_degree(d, coordinates)
-    k = parameters(model, lever, nz)
+    k = parameters(model, lever, nz, yaw)
     origin = np.mean(d.coords(coordinates), axis=0)
     raised = set(d.raised())
     names = [f for f in dict.fromkeys(d.feature) if f not in raised]
@@ -252,7 +291,7 @@ def score(d: Readings, model: str, lever: bool = True) -> Score:
             return Score(model, k, None, None, None,
                          f"too few readings without {f!r} for {k} parameters")
         try:
-            lm = fit(d.subset(~out), model, lever, origin=origin, tilt=nz)
+            lm = fit(d.subset(~out), model, lever, origin=origin, tilt=nz, yaw=yaw)
         except LocalMapError as exc:
             return Score(model, k, None, None, None, str(exc))
         sq = misses(lm, d.subset(out), "camera") ** 2
@@ -273,13 +312,14 @@ class Selection:
 
 
 def select(d: Readings, candidates: Sequence[str] | None = None, lever: bool = True,
-           camera: str = "camera") -> Selection:
-    """Score the candidates, pick by the one-standard-error rule, fit the pick on all."""
+           camera: str = "camera", yaw: bool = False) -> Selection:
+    """Score the candidates, pick by the one-standard-error rule, fit the pick on all
+    (`yaw`: with the camera's yaw, `fit`)."""
     names = list(CANDIDATES) if candidates is None else list(candidates)
     for n in names:
         if n not in CANDIDATES:
             raise LocalMapError(f"unknown local map model {n!r}; models: {', '.join(CANDIDATES)}")
-    scores = [score(d, n, lever) for n in names]
+    scores = [score(d, n, lever, yaw) for n in names]
     ok = [s for s in scores if s.mse is not None]
     if not ok:
         why = "; ".join(f"{s.model}: {s.why}" for s in scores)
@@ -288,8 +328,8 @@ def select(d: Readings, candidates: Sequence[str] | None = None, lever: bool = T
     best = min(ok, key=lambda s: s.mse or 0.0)
     bar = (best.mse or 0.0) + (best.se or 0.0)
     chosen = min((s for s in ok if (s.mse or 0.0) <= bar), key=lambda s: s.parameters)
-    return Selection(fit(d, chosen.model, lever, camera), chosen, scores)
+    return Selection(fit(d, chosen.model, lever, camera, yaw=yaw), chosen, scores)
 
 
 __all__ = ["CANDIDATES", "RAISED", "Readings", "Score", "Selection", "fit", "misses",
-           "parameters", "score", "select", "tilt_degree"]
+           "parameters", "residuals", "score", "select", "tilt_degree"]

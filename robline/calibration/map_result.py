@@ -3,8 +3,9 @@ features not held out, the held-out score, the gates and the correction (`map_st
 and measures; the maths is `local_map`). Units [m], [rad].
 
 Gates (the stage's `max_std`, `max_change`, `max_residual` options, mm and deg):
-- `max_std.xy`: the population standard deviation of the misses over the repeated looks
-  at one (feature, yaw), pooled, per axis: the robot's repeatability and the camera's
+- `max_std.xy`: the population standard deviation of the chosen model's misses over the
+  repeated looks at one (feature, yaw), pooled, per axis (the model's, so that looks at
+  offsets in the image, where the robot's error and the camera's yaw differ, compare): the robot's repeatability and the camera's
   noise (about 0.009 mm on the virtual SCARA); far above it, the robot or the camera slips;
 - `max_change.xy` / `.theta`: the largest correction the map predicts over the looks (a
   gross error: a wrong feature, a board far from where the database has it);
@@ -20,7 +21,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from robline.calibration.gates import TO_DEG, TO_MM, check_gates
-from robline.calibration.local_fit import Readings, misses, select
+from robline.calibration.local_fit import Readings, misses, residuals, select
 from robline.plan.local_map import LocalMap, LocalMapError
 from robline.calibration.options import Gates
 from robline.calibration.stage import CalibrationError, Correction
@@ -44,14 +45,17 @@ def _stats(x: np.ndarray) -> dict[str, float]:
             "worst": float(np.max(x)), "std": float(np.std(x)), "n": int(len(x))}
 
 
-def _repeat_std(s: MapSetup, d: Readings, readings: list[dict[str, Any]]) -> list[float] | None:
-    """Pooled population std (x, y) [m] of the misses over repeated looks (None: 1 sweep)."""
+def _repeat_std(s: MapSetup, d: Readings, readings: list[dict[str, Any]], lm: LocalMap
+                ) -> list[float] | None:
+    """Pooled population std (x, y) [m] of `lm`'s misses over repeated looks (None: 1
+    sweep)."""
     if s.repeats < 2:
         return None
     groups: dict[tuple[str, float], list[int]] = {}
     for i, rd in enumerate(readings):
         groups.setdefault((rd["feature"], rd["turn"]), []).append(i)
-    dev = [d.r[idx] - d.r[idx].mean(axis=0) for idx in groups.values() if len(idx) > 1]
+    res = residuals(lm, d, s.camera)
+    dev = [res[idx] - res[idx].mean(axis=0) for idx in groups.values() if len(idx) > 1]
     if not dev:
         return None
     all_dev = np.vstack(dev)
@@ -71,13 +75,14 @@ def _tilt(lm: LocalMap, d: Readings) -> dict[str, Any]:
 def map_correction(s: MapSetup, readings: list[dict[str, Any]], motion_time: float,
                    compute_time: float) -> Correction:
     """Fit, select, score, gate; the correction carrying the region's new model."""
+    from robline.calibration.map_stage import fits_yaw
     d = Readings.of([rd["T_m_e"] for rd in readings], [rd["v"] for rd in readings],
                     [s.p_m[rd["feature"]] for rd in readings], s.T_e_v,
                     [rd["feature"] for rd in readings], [rd["q"] for rd in readings])
     held = np.array([rd["feature"] in s.holdout for rd in readings])
     fit_d = d.subset(~held)
     try:
-        sel = select(fit_d, s.candidates, s.lever, s.camera)
+        sel = select(fit_d, s.candidates, s.lever, s.camera, fits_yaw(s))
     except LocalMapError as exc:
         raise CalibrationError(f"local_map: {exc}; the database is unchanged") from None
     lm = sel.map
@@ -91,7 +96,7 @@ def map_correction(s: MapSetup, readings: list[dict[str, Any]], motion_time: flo
     tilt = _tilt(lm, d)
     delta = lm.delta(d.coords(lm.coordinates))
     change = (float(np.max(np.hypot(delta[:, 0], delta[:, 1]))), float(np.max(np.abs(delta[:, 2]))))
-    std = _repeat_std(s, d, readings)
+    std = _repeat_std(s, d, readings, lm)
     try:
         passed = check_gates("local_map", s.gates, std, change, residual)
     except CalibrationError as exc:
@@ -119,7 +124,9 @@ def map_correction(s: MapSetup, readings: list[dict[str, Any]], motion_time: flo
               f"{len(s.features)} features, {len(s.turns)} yaws): {held_txt}; largest "
               f"correction {change[0] * TO_MM:.4f} mm, {change[1] * TO_DEG:.4f} deg"
               + (f"; quill tilt {tilt['mean'] * 1e3:.3f} mrad ({len(tilt['raised'])} raised "
-                 "features)" if tilt else "; no tilt term (no raised features)"))
+                 "features)" if tilt else "; no tilt term (no raised features)")
+              + (f"; camera yaw {lm.tcf[s.camera][2] * TO_DEG:+.4f} deg"
+                 if len(lm.tcf.get(s.camera, ())) > 2 else ""))
     data = {
         "units": "m, rad", "region": s.region, "camera": s.camera, "model": lm.model,
         "parameters": lm.parameters, "scores": scores, "lever": s.lever,
@@ -128,10 +135,11 @@ def map_correction(s: MapSetup, readings: list[dict[str, Any]], motion_time: flo
         "fit": _stats(e_fit), "held_out": _stats(e_held), "residual": residual,
         "per_feature_rms": per_feature, "repeat_std": std, "change": list(change),
         "features": list(s.features), "holdout": list(s.holdout),
-        "turns": list(s.turns), "repeats": s.repeats,
+        "turns": list(s.turns), "repeats": s.repeats, "offset": s.offset,
         "skipped": [{"feature": f, "turn": t, "why": w} for f, t, w in s.skipped],
         "readings": [{"feature": rd["feature"], "turn": rd["turn"], "repeat": rd["repeat"],
-                      "q": rd["q"], "v": list(rd["v"])} for rd in readings],
+                      "offset": list(rd.get("offset", (0.0, 0.0))), "q": rd["q"],
+                      "v": list(rd["v"])} for rd in readings],
         "gates": passed, "motion_time": motion_time, "compute_time": compute_time,
         "tilt": tilt,
     }

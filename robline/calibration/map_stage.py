@@ -6,7 +6,13 @@ every feature frame inside the region's footprint, 0 <= x <= size_x, 0 <= y <= s
 the region frame, that is not on a part: a part's fiducials move with it), the camera's TCF is commanded over the feature where the database has
 it, once per camera yaw in `turns` (default 0, -60, -120 deg about the feature's Z: more than
 one yaw per feature tells the flange's turn from its shift, `robline.plan.local_map`),
-`repeats` sweeps (each look a fresh move, so the robot's repeatability averages). Every look
+`repeats` sweeps (each look a fresh move, so the robot's repeatability averages). After
+the first sweep, each look puts the dot at `offset` from the image centre (default 4 mm, in
+directions spread over the sweeps and yaws; 0: at the centre): the camera is commanded
+over where the first sweep saw the feature at that yaw, shifted in its own axes, so the
+robot's error (up to a few mm) does not push the dot out of view. The offsets are what
+lets the map fit the camera's yaw (`robline.plan.local_map`); without them it has none.
+Every look
 uses one arm branch (`branch`, e.g. {elbow: right}; default: the one nearest the robot's
 joints now): a map holds for the branch it was made in, and the planner uses it only
 there. A feature raised above the board (a dot on a gauge post, `local_fit.RAISED`) is
@@ -17,7 +23,7 @@ approach height. A (feature, yaw) the arm cannot reach is skipped (listed in
 the correction); a feature with no reachable yaw, too few features, or a set that no model
 can be fitted to is refused before any motion, and every move is collision-checked first.
 
-The camera takes the dot nearest the image centre, within `search` of it (v, [m] in its
+The camera takes the dot nearest where it is expected, within `search` of it (v, [m] in its
 vision frame; another dot in view, a part's fiducial, does not count); `map_result` fits the candidate
 models to the features not held out (`holdout`), picks one by leave-one-feature-out, scores
 it on the held-out features, gates it and returns the correction: no frame moves; the
@@ -48,17 +54,19 @@ from robline.trajectory.joint import plan_joint_move
 from robline.sensors.camera import CameraError, CameraModel, find_dot_nearest
 
 STAGE = "local_map"
-OPTIONS = ("region", "features", "camera", "turns", "repeats", "holdout", "models", "lever",
-           "branch", "search", "speed", "max_std", "max_change", "max_residual")
+OPTIONS = ("region", "features", "camera", "turns", "repeats", "offset", "holdout", "models",
+           "lever", "branch", "search", "speed", "max_std", "max_change", "max_residual")
 DEFAULT_TURNS = (0.0, math.radians(-60.0), math.radians(-120.0))
 DEFAULT_REPEATS = 3
-SEARCH = 8e-3  #: the nearest dot farther than this from the image centre is refused [m]
+SEARCH = 8e-3  #: the nearest dot farther than this from where it is expected is refused [m]
+OFFSET = 4e-3  #: the dot's offset from the image centre in the later sweeps' looks [m]
 
 
 @dataclass(frozen=True)
 class Look:
     """One planned look: the feature, the camera yaw [rad], the sweep (0-based), the joints
-    [rad | m] and the camera TCF commanded [m]."""
+    [rad | m] and the camera TCF commanded [m] (planned where the database has the
+    feature), and where the dot is wanted in the image, `offset` (X_v, Y_v) [m]."""
 
     feature: str
     turn: float
@@ -66,6 +74,7 @@ class Look:
     q: np.ndarray
     T_m_v: np.ndarray
     via: tuple[np.ndarray, ...] = ()  # joints to pass first (lifted clear of what is in the way)
+    offset: tuple[float, float] = (0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -79,6 +88,7 @@ class MapSetup:
     holdout: list[str]
     turns: list[float]
     repeats: int
+    offset: float  # [m] the dot's offset in the later sweeps (0: at the centre)
     candidates: list[str]
     lever: bool  # fit the camera's lever correction (local_map docstring)
     gates: Gates
@@ -233,6 +243,7 @@ def plan_map(options: dict[str, Any], context: StageContext) -> MapSetup:
                                    f"({skipped[-1][2]}): drop it or change `turns`")
         per_feature[f] = got
     assert conf is not None  # every feature has a look
+    offset = opts.quantity("offset", OFFSET, "length", 0.0, 5e-3)
     fit_names = [f for f in features if f not in holdout]
     if len(fit_names) < 3:
         raise CalibrationError(f"{STAGE}: {len(fit_names)} features to fit (after holding out "
@@ -242,7 +253,13 @@ def plan_map(options: dict[str, Any], context: StageContext) -> MapSetup:
         order = features if r % 2 == 0 else features[::-1]
         for k, f in enumerate(order):
             seq = per_feature[f] if k % 2 == 0 else per_feature[f][::-1]  # less wrist travel
-            looks += [Look(f, t, r, qf, T_v) for t, qf, T_v in seq]
+            for t, qf, T_v in seq:
+                o = _offset(offset, r, turns.index(t), len(turns), repeats)
+                if o != (0.0, 0.0):
+                    T_v = T_v @ se3.trans(-o[0], -o[1], 0.0)
+                    qf = _ik(robot, T_v, cam, qf, conf, f"the camera over {f!r} with the dot "
+                             f"at {o[0] * 1e3:+.1f}, {o[1] * 1e3:+.1f} mm in the image")[0]
+                looks.append(Look(f, t, r, qf, T_v, offset=o))
     first, last = looks[0], looks[-1]
     q_approach = _ik(robot, lift(first.T_m_v, APPROACH), cam, context.q, conf,
                      f"the approach above {first.feature!r}")[0]
@@ -250,10 +267,22 @@ def plan_map(options: dict[str, Any], context: StageContext) -> MapSetup:
     looks = _checked(looks, q_approach, lift(first.T_m_v, APPROACH), q_retract, context, cam,
                      conf, speed)
     setup = MapSetup(region, cam, int(round(search / cam_model.pixel_size_xy[0])), features,
-                     holdout, turns, repeats, candidates, lever, gates, speed, conf, T_e_v,
+                     holdout, turns, repeats, offset, candidates, lever, gates, speed, conf, T_e_v,
                      cam_model, p_m, q_approach, looks, q_retract, skipped)
     _check_design(setup, robot)
     return setup
+
+
+def _offset(radius: float, repeat: int, turn: int, turns: int, repeats: int
+            ) -> tuple[float, float]:
+    """Where a look wants the dot in the image (X_v, Y_v) [m]: the centre in the first sweep,
+    then `radius` from it in directions spread evenly over the later sweeps' looks of a
+    feature (one per sweep and yaw)."""
+    if repeat == 0 or radius <= 0.0:
+        return (0.0, 0.0)
+    n = (repeats - 1) * turns
+    a = 2.0 * math.pi * ((repeat - 1) * turns + turn) / n
+    return (radius * math.cos(a), radius * math.sin(a))
 
 
 def _checked(looks: list[Look], q_approach: np.ndarray, T_approach: np.ndarray,
@@ -293,13 +322,18 @@ def _check_design(s: MapSetup, robot: Any) -> None:
     depends on where the flange goes, so this is known before any motion)."""
     fit = [k for k in s.looks if k.feature not in s.holdout]
     T = [robot.robot.fk(k.q) for k in fit]
-    d = Readings.of(T, [(0.0, 0.0)] * len(fit), [s.p_m[k.feature] for k in fit], s.T_e_v,
+    d = Readings.of(T, [k.offset for k in fit], [s.p_m[k.feature] for k in fit], s.T_e_v,
                     [k.feature for k in fit], [k.q for k in fit])
-    scores = [score(d, c, s.lever) for c in s.candidates]
+    scores = [score(d, c, s.lever, fits_yaw(s)) for c in s.candidates]
     if all(sc.mse is None for sc in scores):
         why = "; ".join(f"{sc.model}: {sc.why}" for sc in scores)
         raise CalibrationError(f"{STAGE}: the planned looks at {len(set(d.feature))} features "
                                f"of {s.region!r} cannot determine any model ({why})")
+
+
+def fits_yaw(s: MapSetup) -> bool:
+    """Whether the map fits the camera's yaw: with its lever, from looks at offsets."""
+    return s.lever and s.offset > 0.0 and s.repeats > 1
 
 
 class LocalMapStage(CalibrationStage):
@@ -319,17 +353,24 @@ class LocalMapStage(CalibrationStage):
         mover = Mover(robot, ctrl, s.speed, context.check_path)
         mover.go(s.q_approach, f"the approach above {s.looks[0].feature!r}")
         readings: list[dict[str, Any]] = []
+        first: dict[tuple[str, float], tuple[float, float]] = {}  # the first sweep's dot
         for k in s.looks:
             what = f"the camera over {k.feature!r} at {math.degrees(k.turn):g} deg"
             for v in k.via:
                 mover.go(v, f"a lift on the way to {what}")
-            mover.go(k.q, what)
-            try:  # the dot nearest the centre; one farther than `search` is not the feature
-                m = find_dot_nearest(camera.capture(), s.model.centre_px)
-                off = math.hypot(m.x_px - s.model.centre_px[0], m.y_px - s.model.centre_px[1])
+            q_look = k.q
+            seen0 = first.get((k.feature, k.turn))
+            if k.offset != (0.0, 0.0) and seen0 is not None:  # over where the dot was seen
+                q_look = _ik(robot, k.T_m_v @ se3.trans(seen0[0], seen0[1], 0.0), s.camera,
+                             k.q, s.configuration, what)[0]
+            mover.go(q_look, what)
+            want = s.model.vision_to_pixel(*k.offset)
+            try:  # the dot nearest where it is wanted; one farther than `search` is not it
+                m = find_dot_nearest(camera.capture(), want)
+                off = math.hypot(m.x_px - want[0], m.y_px - want[1])
                 if off > s.search_px:
-                    raise CameraError(f"the nearest dot is {off:.0f} px from the image centre, "
-                                      f"beyond the search radius of {s.search_px} px")
+                    raise CameraError(f"the nearest dot is {off:.0f} px from where it was "
+                                      f"expected, beyond the search radius of {s.search_px} px")
             except CameraError as exc:
                 mover.go(s.q_retract, "the retract")
                 raise CalibrationError(f"{STAGE}: feature {k.feature!r} (yaw "
@@ -337,8 +378,10 @@ class LocalMapStage(CalibrationStage):
                                        f"{exc}; nothing was changed") from None
             q = ctrl.joints()
             v = s.model.pixel_to_vision(m.x_px, m.y_px)
+            first.setdefault((k.feature, k.turn), (float(v[0]), float(v[1])))
             readings.append({"feature": k.feature, "turn": k.turn, "repeat": k.repeat, "q": q,
-                             "T_m_e": robot.robot.fk(q), "v": (float(v[0]), float(v[1]))})
+                             "offset": k.offset, "T_m_e": robot.robot.fk(q),
+                             "v": (float(v[0]), float(v[1]))})
         mover.go(s.q_retract, "the retract")
         return map_correction(s, readings, mover.motion_time, time.perf_counter() - t_start)
 

@@ -239,7 +239,7 @@ def seen_through_map(comp: Compensator, T_m_M: np.ndarray, T_m_e: np.ndarray, q:
                      T_e_v: np.ndarray, camera: str, notes: dict[str, str]) -> np.ndarray:
     """The camera's TCF as the robot really holds it where the feature at `T_m_M` lies:
     through the local map of its region if there is one (the flange's error there, and the
-    map's lever correction of this camera), else the nominal `T_m_e @ T_e_v`. Without it, a
+    map's lever and yaw correction of this camera), else the nominal `T_m_e @ T_e_v`. Without it, a
     part measured with the camera would carry the camera's error, and a corrected pick
     would apply the map a second time. The map is taken at the feature's height (a
     fiducial on a part's top face sees the map's tilt, eq. 4 of `robline.plan.local_map`)."""
@@ -248,10 +248,7 @@ def seen_through_map(comp: Compensator, T_m_M: np.ndarray, T_m_e: np.ndarray, q:
         notes.setdefault("", "measured without a local map (none covers the feature)")
         return T_m_e @ T_e_v
     T_true = perturb(T_m_e, predict(r.map, T_m_e, q, float(T_m_M[2, 3])))
-    T_v = T_e_v.copy()
-    eps = r.map.tcf.get(camera)
-    if eps is not None:
-        T_v[:2, 3] += eps
+    T_v = r.map.camera_tcf(camera, T_e_v)
     notes.setdefault("", f"measured through the {r.map.model} map of {r.name} (revision "
                          f"{r.revision})")
     return T_true @ T_v

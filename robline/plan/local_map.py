@@ -75,6 +75,17 @@ is that of a flange turned about a horizontal axis: every point of the tool at h
 moves by (4), so a goal is corrected at the height of the point that must land (the TCF,
 or the origin of the part the tool picks or places: `compensate_q`'s `height`).
 
+The camera's yaw. The camera's TCF stage fixes the yaw of its vision frame v only to about
+0.05-0.4 deg on a robot with errors (its 8 mm move is turned by the robot's error gradient).
+The dot's reading v_k is then turned by psi: the true lever is R_k (R_e_v Rz(psi) v_k +
+p_e_v + eps), so eq. (3) gains (Rz(psi) - I) w_k, w_k = (R_k R_e_v v_k)_xy the seen offset in
+base axes. Looks with the dot at the image centre see w_k = the flange's error, a smooth field
+of the configuration that psi only turns (a harmonic field stays harmonic): psi is then not
+observable, and a map of a 3 mm error read 0.4 deg askew is 0.02 mm off everywhere. Looks
+that put the dot at known offsets in the image (`local_map`'s `offset`) separate it: psi
+is fitted with the rest (`tcf` then holds (eps_x, eps_y, psi) for the camera) and the
+camera is compensated with its vision frame turned by psi (`camera_tcf`).
+
 Use: `predict(model, T_m_e, q, height)` is delta at a nominal configuration (q: its joints,
 needed by a joint map; height: of the point [m], default the map's plane); `perturb` is (1); `compensate(model, T_m_tcf_goal, T_e_tcf, solve, tool)`
 the command whose true TCF lands on the goal: the fixed point of T_cmd = unperturb(T_goal,
@@ -97,8 +108,9 @@ from robline.errors import RoblineError
 from robline.geometry import se3
 from robline.plan.map_basis import basis, exponents, xy_design, xy_terms
 
-KIND, VERSION = "local_map", 2  #: the `kind` and `version` of a stored model
-READS = (1, 2)  #: the versions `from_json` reads (1: without the tilt term)
+KIND, VERSION = "local_map", 3  #: the `kind` and `version` of a stored model
+#: the versions `from_json` reads (1: without the tilt term; 1, 2: no camera yaw in `tcf`)
+READS = (1, 2, 3)
 COORDINATES = ("xy", "joints", "harmonic")
 #: unit of the polynomial variable u by coordinates [m | rad]
 SCALES = {"xy": 0.1, "joints": 0.3, "harmonic": 0.3}
@@ -114,7 +126,8 @@ class LocalMapError(RoblineError):
 @dataclass(frozen=True)
 class LocalMap:
     """delta(s) of the module docstring: coefficients [m | rad] on monomials of u; `tcf`
-    the lever correction eps (x, y) [m] in e of the camera that made it, by tool name."""
+    the lever correction eps (x, y) [m] in e of the camera that made it, by tool name, and
+    its yaw psi [rad] (third value; absent: not fitted)."""
 
     model: str
     coordinates: str  # "xy" | "joints" | "harmonic"
@@ -126,7 +139,7 @@ class LocalMap:
     dx: tuple[float, ...]
     dy: tuple[float, ...]
     dtheta: tuple[float, ...]
-    tcf: dict[str, tuple[float, float]] = field(default_factory=dict)
+    tcf: dict[str, tuple[float, ...]] = field(default_factory=dict)
     tilt_degree: int = -1  # -1: no tilt term (eq. 4)
     height: float = 0.0  # z0: the map's plane [m] in the base frame
     tx: tuple[float, ...] = ()  # [m/m] on monomials of degree <= tilt_degree
@@ -134,8 +147,20 @@ class LocalMap:
 
     @property
     def parameters(self) -> int:
-        return (len(self.dx) + len(self.dy) + len(self.dtheta) + 2 * len(self.tcf)
+        return (len(self.dx) + len(self.dy) + len(self.dtheta) + sum(map(len, self.tcf.values()))
                 + len(self.tx) + len(self.ty))
+
+    def camera_tcf(self, tool: str | None, T_e_tcf: np.ndarray) -> np.ndarray:
+        """`tool`'s TCF [m] as this map has it: the database's `T_e_tcf` with the map's
+        lever correction eps and yaw psi if `tool` is the camera that made it (else as is)."""
+        T = np.array(T_e_tcf, dtype=float)
+        corr = self.tcf.get(tool or "")
+        if corr is None:
+            return T
+        T[:2, 3] += corr[:2]
+        if len(corr) > 2:
+            T[:3, :3] = T[:3, :3] @ se3.rot_z(float(corr[2]))
+        return T
 
     def tilt(self, s: Sequence[float] | np.ndarray) -> np.ndarray:
         """(tx, ty) [m/m] of eq. (4) at coordinates s (2,) or (N, 2); zeros without a tilt."""
@@ -238,7 +263,7 @@ class LocalMap:
                      bool(d["theta_constant"]), (float(d["origin"][0]), float(d["origin"][1])),
                      float(d["scale"]), tuple(float(v) for v in d["dx"]),
                      tuple(float(v) for v in d["dy"]), tuple(float(v) for v in d["dtheta"]),
-                     {str(k): (float(v[0]), float(v[1])) for k, v in d["tcf"].items()},
+                     {str(k): tuple(float(x) for x in v) for k, v in d["tcf"].items()},
                      int(d.get("tilt_degree", -1)), float(d.get("height", 0.0)),
                      tuple(float(v) for v in d.get("tx", ())),
                      tuple(float(v) for v in d.get("ty", ())))
@@ -253,6 +278,11 @@ class LocalMap:
             raise bad(f"degrees {nx}, {nt} need {n}, {n}, {m} coefficients")
         if len(lm.tx) != k or len(lm.ty) != k:
             raise bad(f"tilt degree {nz} needs {k}, {k} coefficients")
+        sizes = (2,) if d["version"] < 3 else (2, 3)
+        wrong = [t for t, v in lm.tcf.items() if len(v) not in sizes]
+        if wrong:
+            raise bad(f"the camera correction of {wrong[0]!r} needs "
+                      f"{' or '.join(map(str, sizes))} values (x, y[, yaw])")
         values = [*lm.origin, lm.scale, lm.height, *lm.dx, *lm.dy, *lm.dtheta, *lm.tx, *lm.ty,
                   *(x for v in lm.tcf.values() for x in v)]
         if not all(math.isfinite(v) for v in values) or lm.scale <= 0:
@@ -302,17 +332,14 @@ def compensate_q(model: LocalMap | Mapping[str, Any], T_m_tcf_goal: np.ndarray,
     has it) lands on `T_m_tcf_goal` [m], the joints `solve` gives for it (None without
     `solve`) and delta there. `solve(T_m_tcf) -> q` is the nominal IK of the tool on the
     map's branch (`q_goal`: its answer for the goal, if known); an xy map does without it.
-    The map's lever correction applies if `tool` is the camera that made it. `height` [m]:
+    The map's lever and yaw correction applies if `tool` is the camera that made it. `height` [m]:
     of the point that must land (eq. 4; None: the TCF goal's own), e.g. the origin of a
     part the tool holds: the whole tool moves as the map says, and the tilt part of it
     depends on the height it is evaluated at."""
     lm = as_map(model)
     if lm.coordinates != "xy" and solve is None:
         raise LocalMapError(f"compensating with a {lm.model} map needs the IK (`solve`)")
-    T_e_true = np.asarray(T_e_tcf, dtype=float)
-    if tool is not None and tool in lm.tcf:
-        ex, ey = lm.tcf[tool]
-        T_e_true = se3.trans(ex, ey, 0.0) @ T_e_true
+    T_e_true = lm.camera_tcf(tool, T_e_tcf)
     goal = np.asarray(T_m_tcf_goal, dtype=float) @ se3.inv(T_e_true)  # the true flange wanted
     cmd = goal
     q = q_goal if q_goal is not None or solve is None else solve(T_m_tcf_goal)

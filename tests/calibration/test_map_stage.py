@@ -17,7 +17,7 @@ from stagesupport import Rig
 
 HOLDOUT = {"p_region": ["p5", "p8"], "a_region": ["a6", "a7"]}
 #: the issue's target (Table III, compensation on): held-out points [m]
-MEAN_TOL, WORST_TOL = 0.015 * MM, 0.045 * MM
+MEAN_TOL, WORST_TOL, THETA_TOL = 0.015 * MM, 0.045 * MM, 0.02 * DEG
 
 
 @pytest.mark.parametrize("region", ["p_region", "a_region"])
@@ -42,8 +42,10 @@ def test_a_mapped_region_puts_the_camera_on_held_out_features(tmp_path, region) 
     miss_off, miss_on = np.hypot(off[:, 0], off[:, 1]), np.hypot(on[:, 0], on[:, 1])
     assert miss_off.mean() > 0.2 * MM  # the robot is ~1 mm off uncompensated
     assert miss_on.mean() <= MEAN_TOL and miss_on.max() <= WORST_TOL, miss_on / MM
-    # the map moves no yaw the camera sees: its calibrated TCF sets the camera's yaw
-    assert np.abs(on[:, 2] - off[:, 2].mean()).max() < 0.02 * DEG
+    # the camera's yaw, fitted from the looks at offsets, puts its vision frame on the
+    # goal's yaw within the 0.02 deg (its TCF stage leaves 0.03 deg on this seed)
+    assert len(c.data["tcf"]["camera"]) == 3 and "camera yaw" in c.reason
+    assert np.abs(on[:, 2]).max() < THETA_TOL < np.abs(off[:, 2]).mean()
 
 
 def test_refusals_before_motion(tmp_path) -> None:

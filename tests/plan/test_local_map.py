@@ -53,15 +53,20 @@ def true_map(model: str, rng: np.random.Generator, lever: bool, size: float = 2e
 
 
 def readings(truth: LocalMap, rng: np.random.Generator, noise: float = 0.0,
-             repeats: int = 1, features: dict[str, np.ndarray] = FEATURES) -> Readings:
-    """The camera over each feature at each yaw, the true flange `truth` off the nominal."""
-    eps = truth.tcf.get("camera", (0.0, 0.0))
-    T_e_true = se3.trans(eps[0], eps[1], 0.0) @ T_E_V
+             repeats: int = 1, features: dict[str, np.ndarray] = FEATURES,
+             offset: float = 0.0) -> Readings:
+    """The camera over each feature at each yaw, the true flange `truth` off the nominal
+    (and its true camera turned by the map's yaw, if it has one); `offset` [m]: the dot
+    wanted that far from the image centre, in a direction turning from look to look."""
+    T_e_true = truth.camera_tcf("camera", T_E_V)
     T, v, pf, names, q = [], [], [], [], []
-    for _ in range(repeats):
+    for r in range(repeats):
         for name, p in features.items():
-            for t in TURNS:
-                T_nom = se3.pose(se3.rot_z(t) @ se3.rot_x(math.pi), p) @ se3.inv(T_E_V)
+            for j, t in enumerate(TURNS):
+                a = 2.1 * (r * len(TURNS) + j)
+                T_v = se3.pose(se3.rot_z(t) @ se3.rot_x(math.pi), p) @ se3.trans(
+                    -offset * math.cos(a), -offset * math.sin(a), 0.0)
+                T_nom = T_v @ se3.inv(T_E_V)
                 qk = joints_of(T_nom[:2, 3])
                 T_true = perturb(T_nom, predict(truth, T_nom, qk, float(p[2])))
                 pv = se3.inv(T_true @ T_e_true) @ np.append(p, 1.0)
@@ -86,6 +91,26 @@ def test_a_known_field_is_recovered_exactly(model: str, lever: bool) -> None:
     if lever:
         assert got.tcf["camera"] == pytest.approx(truth.tcf["camera"], abs=1e-12)
     assert np.max(misses(got, d, "camera")) < 1e-12
+
+
+@pytest.mark.parametrize("model", ["joint_harmonic", "quadratic"])
+def test_the_cameras_yaw_is_recovered_from_looks_at_offsets(model: str) -> None:
+    """psi of the camera (module docstring of local_map) from looks with the dot 4 mm off
+    the image centre: exact without noise; and the compensated camera's vision frame lands
+    on the goal's yaw."""
+    rng = np.random.default_rng(5)
+    truth = true_map(model, rng, True, size=1e-3, eps=(0.3 * MM, -0.2 * MM, 0.3 * DEG))
+    d = readings(truth, rng, repeats=2, offset=4 * MM)
+    got = fit(d, model, True, origin=truth.origin, yaw=True)
+    assert got.tcf["camera"] == pytest.approx(truth.tcf["camera"], abs=1e-12)
+    assert np.max(misses(got, d, "camera")) < 1e-12
+    assert parameters(model, True, yaw=True) == got.parameters == truth.parameters
+    goal = se3.pose(se3.rot_z(0.4) @ se3.rot_x(math.pi), FEATURES["f5"])
+    T_cmd, q, delta = compensate_q(got, goal, T_E_V, lambda T: joints_of((T @ se3.inv(T_E_V))[:2, 3]),
+                                   "camera", iterations=12)
+    T_e_cmd = T_cmd @ se3.inv(T_E_V)
+    T_true = perturb(T_e_cmd, predict(truth, T_e_cmd, q)) @ truth.camera_tcf("camera", T_E_V)
+    assert np.allclose(T_true, goal, atol=1e-9)
 
 
 def test_a_known_field_is_recovered_within_the_noise() -> None:
@@ -264,8 +289,8 @@ def test_stored_models_with_a_tilt_round_trip_and_version_1_reads() -> None:
     assert np.all(old.tilt((0.1, 0.2)) == 0.0)
     with pytest.raises(LocalMapError, match="tilt degree 1 needs 3, 3"):
         LocalMap.from_json(lm.to_json() | {"tx": [0.0]})
-    with pytest.raises(LocalMapError, match="version 3"):
-        LocalMap.from_json(lm.to_json() | {"version": 3})
+    with pytest.raises(LocalMapError, match="version 4"):
+        LocalMap.from_json(lm.to_json() | {"version": 4})
 
 
 def test_the_harmonic_field_is_the_scaras_vectors_turning_with_its_joints() -> None:
