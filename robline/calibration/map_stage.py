@@ -255,11 +255,8 @@ def plan_map(options: dict[str, Any], context: StageContext) -> MapSetup:
             seq = per_feature[f] if k % 2 == 0 else per_feature[f][::-1]  # less wrist travel
             for t, qf, T_v in seq:
                 o = _offset(offset, r, turns.index(t), len(turns), repeats)
-                if o != (0.0, 0.0):
-                    T_v = T_v @ se3.trans(-o[0], -o[1], 0.0)
-                    qf = _ik(robot, T_v, cam, qf, conf, f"the camera over {f!r} with the dot "
-                             f"at {o[0] * 1e3:+.1f}, {o[1] * 1e3:+.1f} mm in the image")[0]
-                looks.append(Look(f, t, r, qf, T_v, offset=o))
+                qo, o = _offset_look(robot, T_v, o, cam, qf, conf)
+                looks.append(Look(f, t, r, qo, T_v @ se3.trans(-o[0], -o[1], 0.0), offset=o))
     first, last = looks[0], looks[-1]
     q_approach = _ik(robot, lift(first.T_m_v, APPROACH), cam, context.q, conf,
                      f"the approach above {first.feature!r}")[0]
@@ -283,6 +280,21 @@ def _offset(radius: float, repeat: int, turn: int, turns: int, repeats: int
     n = (repeats - 1) * turns
     a = 2.0 * math.pi * ((repeat - 1) * turns + turn) / n
     return (radius * math.cos(a), radius * math.sin(a))
+
+
+def _offset_look(robot: Any, T_v: np.ndarray, o: tuple[float, float], cam: str, seed: np.ndarray,
+                 conf: Configuration) -> tuple[np.ndarray, tuple[float, float]]:
+    """Joints [rad | m] putting the camera so that a dot at `T_v` is seen at `o` [m], and
+    the offset used: `o`, else (near the arm's reach or a joint limit) the first reachable of
+    -o, o turned by +-90 deg and the centre."""
+    x, y = o
+    for ox, oy in ((x, y), (-x, -y), (-y, x), (y, -x), (0.0, 0.0)):
+        try:
+            return _ik(robot, T_v @ se3.trans(-ox, -oy, 0.0), cam, seed, conf)[0], (ox, oy)
+        except RoblineError:
+            if (ox, oy) == (0.0, 0.0):
+                raise
+    raise AssertionError("unreachable")  # the centre either returns or raises
 
 
 def _checked(looks: list[Look], q_approach: np.ndarray, T_approach: np.ndarray,
@@ -358,13 +370,19 @@ class LocalMapStage(CalibrationStage):
             what = f"the camera over {k.feature!r} at {math.degrees(k.turn):g} deg"
             for v in k.via:
                 mover.go(v, f"a lift on the way to {what}")
-            q_look = k.q
+            q_look, offset = k.q, k.offset
             seen0 = first.get((k.feature, k.turn))
             if k.offset != (0.0, 0.0) and seen0 is not None:  # over where the dot was seen
-                q_look = _ik(robot, k.T_m_v @ se3.trans(seen0[0], seen0[1], 0.0), s.camera,
-                             k.q, s.configuration, what)[0]
+                T_seen = k.T_m_v @ se3.trans(seen0[0] + k.offset[0], seen0[1] + k.offset[1], 0.0)
+                try:
+                    q_look, offset = _offset_look(robot, T_seen, k.offset, s.camera, k.q,
+                                                  s.configuration)
+                except RoblineError as exc:
+                    mover.go(s.q_retract, "the retract")
+                    raise CalibrationError(f"{STAGE}: {what} cannot be reached: {exc}; nothing "
+                                           "was changed") from None
             mover.go(q_look, what)
-            want = s.model.vision_to_pixel(*k.offset)
+            want = s.model.vision_to_pixel(*offset)
             try:  # the dot nearest where it is wanted; one farther than `search` is not it
                 m = find_dot_nearest(camera.capture(), want)
                 off = math.hypot(m.x_px - want[0], m.y_px - want[1])
@@ -380,7 +398,7 @@ class LocalMapStage(CalibrationStage):
             v = s.model.pixel_to_vision(m.x_px, m.y_px)
             first.setdefault((k.feature, k.turn), (float(v[0]), float(v[1])))
             readings.append({"feature": k.feature, "turn": k.turn, "repeat": k.repeat, "q": q,
-                             "offset": k.offset, "T_m_e": robot.robot.fk(q),
+                             "offset": offset, "T_m_e": robot.robot.fk(q),
                              "v": (float(v[0]), float(v[1]))})
         mover.go(s.q_retract, "the retract")
         return map_correction(s, readings, mover.motion_time, time.perf_counter() - t_start)
