@@ -26,7 +26,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from robline.plan.local_map import compensate  # noqa: E402
+from robline.plan.map_use import compensate  # noqa: E402
 from robline.calibration.moves import Mover  # noqa: E402
 from robline.calibration.stage import StageContext, apply_correction, get_stage  # noqa: E402
 from robline.cell.db import CellDatabase  # noqa: E402

@@ -22,6 +22,10 @@ that span the region (`tilt_degree`). Raised features are never held out in the 
 below (each determines the tilt where it stands; the planar candidates are scored on the
 board's own features).
 
+Lean (eq. 6): defocused readings (the camera raised `depth` over a board dot, beyond
+`RAISED`) add depth (kx, ky)(u), of the degree `lean_degree` gives (as `tilt_degree`, over
+the features with defocused readings); the camera's lever l_c is `Readings.lever`.
+
 Selection (`select`): leave-one-feature-out, every reading of a feature (all its yaws and
 repeats) held out together; the score of a candidate is the RMS of the held-out misses
 |r_k - model_k| [m]. The chosen candidate is the simplest whose mean squared held-out miss
@@ -64,7 +68,9 @@ class Readings:
     each reading is of, and its height above the map's plane `h` (N,) [m] (eq. 4; the
     plane `z0` [m] in the base frame); `w` (N, 2) [m] the seen offset of the dot from the
     TCF in base axes (the camera yaw's lever) and `zv` (N,) the sign of the vision frame's Z
-    along the base Z (-1 looking down: a turn psi about Z_v is -psi about the base Z)."""
+    along the base Z (-1 looking down: a turn psi about Z_v is -psi about the base Z);
+    `depth` (N,) [m] how far beyond the object plane the dot was (a defocused look, eq. 6)
+    and `lever` [m] the camera's TCF below the flange."""
 
     p: np.ndarray
     a: np.ndarray
@@ -77,15 +83,18 @@ class Readings:
     q: np.ndarray | None = None
     w: np.ndarray | None = None
     zv: np.ndarray | None = None
+    depth: np.ndarray | None = None
+    lever: float = 0.0
 
     @classmethod
     def of(cls, T_m_e: Sequence[np.ndarray], v: Sequence[Sequence[float]],
            p_feature: Sequence[Sequence[float]], T_e_v: np.ndarray,
            feature: Sequence[str], q: Sequence[np.ndarray] | None = None,
-           z0: float | None = None) -> Readings:
+           z0: float | None = None, depth: Sequence[float] | None = None) -> Readings:
         """From nominal flange poses (and their joints `q`), the dot in v (X, Y) [m] and the
         features' positions in m [m] (the database's), with the calibrated camera TCF; `z0`
-        the map's plane [m] (None: the median of the features' heights)."""
+        the map's plane [m] (None: the median of the features' heights); `depth` [m] of
+        each dot beyond the object plane (None: all in focus)."""
         p, a, r, w, zv = [], [], [], [], []
         for T, (x, y), pf in zip(T_m_e, v, p_feature):
             seen = T[:3, :3] @ (T_e_v[:3, :3] @ np.array([x, y, 0.0]))
@@ -104,14 +113,17 @@ class Readings:
         else:
             plane = float(z0)
         return cls(np.array(p), np.array(a), R[:, :, 0], R[:, :, 1], np.array(r),
-                   tuple(feature), z - plane, plane, qa, np.array(w).reshape(-1, 2), np.array(zv))
+                   tuple(feature), z - plane, plane, qa, np.array(w).reshape(-1, 2), np.array(zv),
+                   None if depth is None else np.array(depth, dtype=float),
+                   float(np.asarray(T_e_v)[2, 3]))
 
     def subset(self, keep: np.ndarray) -> Readings:
         return Readings(self.p[keep], self.a[keep], self.ex[keep], self.ey[keep], self.r[keep],
                         tuple(f for f, k in zip(self.feature, keep) if k), self.h[keep],
                         self.z0, None if self.q is None else self.q[keep],
                         None if self.w is None else self.w[keep],
-                        None if self.zv is None else self.zv[keep])
+                        None if self.zv is None else self.zv[keep],
+                        None if self.depth is None else self.depth[keep], self.lever)
 
     def seen(self) -> tuple[np.ndarray, np.ndarray]:
         """`w` (zeros if not given) and `zv` (-1 if not given)."""
@@ -123,6 +135,15 @@ class Readings:
         """The features raised above (or below) the plane by more than `RAISED`."""
         return list(dict.fromkeys(f for f, h in zip(self.feature, self.h)
                                   if abs(h) > RAISED))
+
+    def depths(self) -> np.ndarray:
+        """`depth`, zeros if not given (N,) [m]."""
+        return np.zeros(len(self)) if self.depth is None else self.depth
+
+    def defocused(self) -> list[str]:
+        """The features with a reading beyond the object plane by more than `RAISED`."""
+        return list(dict.fromkeys(f for f, z in zip(self.feature, self.depths())
+                                  if abs(z) > RAISED))
 
     def coords(self, coordinates: str) -> np.ndarray:
         """The readings' coordinates (N, 2) for `coordinates` ('xy' | 'joints')."""
@@ -139,7 +160,15 @@ class Readings:
 def tilt_degree(d: Readings, coordinates: str) -> int:
     """The tilt term the raised features determine: -1 none, 0 constant, 1 affine (three
     or more raised features whose mean coordinates span the plane)."""
-    raised = d.raised()
+    return _slope_degree(d, coordinates, d.raised())
+
+
+def lean_degree(d: Readings, coordinates: str) -> int:
+    """The lean term (eq. 6) the defocused readings determine (as `tilt_degree`)."""
+    return _slope_degree(d, coordinates, d.defocused())
+
+
+def _slope_degree(d: Readings, coordinates: str, raised: list[str]) -> int:
     if not raised:
         return -1
     if len(raised) < 3:
@@ -154,7 +183,7 @@ def _predicted(lm: LocalMap, d: Readings, camera: str | None) -> np.ndarray:
     """Eq. (3)'s right side, with eq. (4), for the readings (N, 2) [m]."""
     s = d.coords(lm.coordinates)
     dl = lm.delta(s)
-    dl[:, :2] += (d.h + d.z0 - lm.height)[:, None] * lm.tilt(s)
+    dl[:, :2] += (d.h + d.z0 - lm.height)[:, None] * lm.tilt(s) + d.depths()[:, None] * lm.lean(s)
     eps = lm.tcf.get(camera or "", (0.0, 0.0))
     lever = d.a + eps[0] * d.ex + eps[1] * d.ey
     if len(eps) > 2:  # the camera's yaw turns the seen offset: (Rz(zv psi) - I) w
@@ -178,21 +207,23 @@ def misses(model: LocalMap, d: Readings, camera: str | None = None) -> np.ndarra
     return np.linalg.norm(residuals(model, d, camera), axis=1)
 
 
-def parameters(model: str, lever: bool, tilt: int = -1, yaw: bool = False) -> int:
+def parameters(model: str, lever: bool, tilt: int = -1, yaw: bool = False,
+               lean: int = -1) -> int:
     coordinates, nx, nt = CANDIDATES[model]
     n = xy_terms(coordinates, nx)
     m = (nt + 1) * (nt + 2) // 2 - (1 if lever else 0)
     return (2 * n + m + (2 if lever else 0) + (1 if lever and yaw else 0)
-            + (tilt + 1) * (tilt + 2))
+            + (tilt + 1) * (tilt + 2) + (lean + 1) * (lean + 2))
 
 
 def fit(d: Readings, model: str, lever: bool = True, camera: str = "camera",
         origin: Sequence[float] | None = None, tilt: int | None = None,
-        yaw: bool = False) -> LocalMap:
-    """Least squares of eq. (3) (with eq. 4) for candidate `model` (linear, then
+        yaw: bool = False, lean: int | None = None) -> LocalMap:
+    """Least squares of eq. (3) (with eqs. 4 and 6) for candidate `model` (linear, then
     Gauss-Newton); `lever` fits the camera's lever correction (filed under `camera`), and
     `yaw` with it the camera's yaw psi; `origin` (default: the readings' mean) in the
-    candidate's coordinates; `tilt` the tilt term's degree (None: `tilt_degree`)."""
+    candidate's coordinates; `tilt`, `lean` the degrees of those terms (None:
+    `tilt_degree`, `lean_degree`)."""
     coordinates, nx, nt = CANDIDATES[model]
     s = d.coords(coordinates)
     scale = SCALES[coordinates]
@@ -201,15 +232,19 @@ def fit(d: Readings, model: str, lever: bool = True, camera: str = "camera",
     nz = tilt_degree(d, coordinates) if tilt is None else tilt
     Jx, Jy = xy_design(coordinates, s, u, nx)
     C = basis(u, nt, not lever)
+    nl = lean_degree(d, coordinates) if lean is None else lean
     Tz = (d.h[:, None] * basis(u, nz)) if nz >= 0 else np.zeros((len(d), 0))
+    Kz = (d.depths()[:, None] * basis(u, nl)) if nl >= 0 else np.zeros((len(d), 0))
     n, m, N = Jx.shape[1] // 2, C.shape[1], len(d)
-    w = Tz.shape[1]
+    w, g = Tz.shape[1], Kz.shape[1]
     yaw = yaw and lever
-    k = parameters(model, lever, nz, yaw)
+    k = parameters(model, lever, nz, yaw, nl)
+    b = k - 2 * w - 2 * g  # the slopes' first parameter: tx, ty, kx, ky
     if 2 * N < k:
         raise LocalMapError(f"a {model} map has {k} parameters; {N} readings give only "
                             f"{2 * N} equations: map more features or yaws")
-    zt = np.zeros_like(Tz)
+    zt, zk = np.zeros_like(Tz), np.zeros_like(Kz)
+    slopes = np.block([[Tz, zt, Kz, zk], [zt, Tz, zk, Kz]])
     E = np.block([[d.ex[:, :1], d.ey[:, :1]], [d.ex[:, 1:], d.ey[:, 1:]]]) if lever else None
     c = np.zeros(k)
     ax, ay = d.a[:, 0], d.a[:, 1]
@@ -219,7 +254,6 @@ def fit(d: Readings, model: str, lever: bool = True, camera: str = "camera",
         th = C @ c[2 * n:2 * n + m]
         eps = c[2 * n + m:2 * n + m + 2] if lever else np.zeros(2)
         psi = float(c[2 * n + m + 2]) if yaw else 0.0
-        tx, ty = c[k - 2 * w:k - w], c[k - w:]
         lx, ly = ax + eps[0] * d.ex[:, 0] + eps[1] * d.ey[:, 0], ay + eps[0] * d.ex[:, 1] + eps[1] * d.ey[:, 1]
         cp, sp = math.cos(psi), zv * math.sin(psi)
         lx, ly = lx + (cp - 1.0) * wx - sp * wy, ly + sp * wx + (cp - 1.0) * wy  # (Rz(zv psi) - I) w
@@ -232,11 +266,10 @@ def fit(d: Readings, model: str, lever: bool = True, camera: str = "camera",
         if yaw:  # d/d psi of Rz(theta) Rz(zv psi) w
             px, py = zv * (-sp * wx - cp * wy), zv * (cp * wx - sp * wy)
             cols.append(np.concatenate([cs * px - sn * py, sn * px + cs * py])[:, None])
-        if w:
-            cols.append(np.block([[Tz, zt], [zt, Tz]]))
+        cols.append(slopes)
         J = np.hstack(cols)
-        pred = np.concatenate([Jx @ c[:2 * n] + Tz @ tx + cs * lx - sn * ly - ax,
-                               Jy @ c[:2 * n] + Tz @ ty + sn * lx + cs * ly - ay])
+        pred = np.concatenate([Jx @ c[:2 * n] + cs * lx - sn * ly - ax,
+                               Jy @ c[:2 * n] + sn * lx + cs * ly - ay]) + slopes @ c[b:]
         cond = np.linalg.cond(J)
         if not cond < MAX_CONDITION:
             raise LocalMapError(f"the readings do not determine a {model} map (condition "
@@ -253,8 +286,10 @@ def fit(d: Readings, model: str, lever: bool = True, camera: str = "camera",
                     float(scale), tuple(float(v) for v in c[:n]),
                     tuple(float(v) for v in c[n:2 * n]),
                     tuple(float(v) for v in c[2 * n:2 * n + m]), tcf, nz, d.z0,
-                    tuple(float(v) for v in c[k - 2 * w:k - w]),
-                    tuple(float(v) for v in c[k - w:]))
+                    tuple(float(v) for v in c[b:b + w]), tuple(float(v) for v in c[b + w:b + 2 * w]),
+                    nl, d.lever if nl >= 0 else 0.0,
+                    tuple(float(v) for v in c[b + 2 * w:b + 2 * w + g]),
+                    tuple(float(v) for v in c[b + 2 * w + g:k]))
 
 
 @dataclass(frozen=True)
@@ -277,8 +312,8 @@ def score(d: Readings, model: str, lever: bool = True, yaw: bool = False) -> Sco
     if coordinates != "xy" and d.q is None:
         return Score(model, parameters(model, lever, yaw=yaw), None, None, None,
                      "no joints given with the readings")
-    nz = tilt_degree(d, coordinates)
-    k = parameters(model, lever, nz, yaw)
+    nz, nl = tilt_degree(d, coordinates), lean_degree(d, coordinates)
+    k = parameters(model, lever, nz, yaw, nl)
     origin = np.mean(d.coords(coordinates), axis=0)
     raised = set(d.raised())
     names = [f for f in dict.fromkeys(d.feature) if f not in raised]
@@ -291,7 +326,7 @@ def score(d: Readings, model: str, lever: bool = True, yaw: bool = False) -> Sco
             return Score(model, k, None, None, None,
                          f"too few readings without {f!r} for {k} parameters")
         try:
-            lm = fit(d.subset(~out), model, lever, origin=origin, tilt=nz, yaw=yaw)
+            lm = fit(d.subset(~out), model, lever, origin=origin, tilt=nz, yaw=yaw, lean=nl)
         except LocalMapError as exc:
             return Score(model, k, None, None, None, str(exc))
         sq = misses(lm, d.subset(out), "camera") ** 2
@@ -331,5 +366,5 @@ def select(d: Readings, candidates: Sequence[str] | None = None, lever: bool = T
     return Selection(fit(d, chosen.model, lever, camera, yaw=yaw), chosen, scores)
 
 
-__all__ = ["CANDIDATES", "RAISED", "Readings", "Score", "Selection", "fit", "misses",
-           "parameters", "residuals", "score", "select", "tilt_degree"]
+__all__ = ["CANDIDATES", "RAISED", "Readings", "Score", "Selection", "fit", "lean_degree",
+           "misses", "parameters", "residuals", "score", "select", "tilt_degree"]

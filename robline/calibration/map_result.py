@@ -53,7 +53,7 @@ def _repeat_std(s: MapSetup, d: Readings, readings: list[dict[str, Any]], lm: Lo
         return None
     groups: dict[tuple[str, float], list[int]] = {}
     for i, rd in enumerate(readings):
-        groups.setdefault((rd["feature"], rd["turn"]), []).append(i)
+        groups.setdefault((rd["feature"], rd["turn"], rd.get("depth", 0.0)), []).append(i)
     res = residuals(lm, d, s.camera)
     dev = [res[idx] - res[idx].mean(axis=0) for idx in groups.values() if len(idx) > 1]
     if not dev:
@@ -72,13 +72,24 @@ def _tilt(lm: LocalMap, d: Readings) -> dict[str, Any]:
             "mean": float(np.mean(t)), "min": float(np.min(t)), "max": float(np.max(t))}
 
 
+def _lean(lm: LocalMap, d: Readings) -> dict[str, Any]:
+    """The fitted lean (eq. 6): its degree, the camera's lever [m], the defocused features
+    and |(kx, ky)| [m/m] over the readings (empty: no lean term)."""
+    if lm.lean_degree < 0:
+        return {}
+    k = np.hypot(*lm.lean(d.coords(lm.coordinates)).T)
+    return {"degree": lm.lean_degree, "lever": lm.lever, "features": d.defocused(),
+            "mean": float(np.mean(k)), "min": float(np.min(k)), "max": float(np.max(k))}
+
+
 def map_correction(s: MapSetup, readings: list[dict[str, Any]], motion_time: float,
                    compute_time: float) -> Correction:
     """Fit, select, score, gate; the correction carrying the region's new model."""
     from robline.calibration.map_stage import fits_yaw
     d = Readings.of([rd["T_m_e"] for rd in readings], [rd["v"] for rd in readings],
                     [s.p_m[rd["feature"]] for rd in readings], s.T_e_v,
-                    [rd["feature"] for rd in readings], [rd["q"] for rd in readings])
+                    [rd["feature"] for rd in readings], [rd["q"] for rd in readings],
+                    depth=[rd.get("depth", 0.0) for rd in readings])
     held = np.array([rd["feature"] in s.holdout for rd in readings])
     fit_d = d.subset(~held)
     try:
@@ -93,7 +104,7 @@ def map_correction(s: MapSetup, readings: list[dict[str, Any]], motion_time: flo
         mask = np.array([g == f for g in d.feature])
         per_feature[f] = float(np.sqrt(np.mean(misses(lm, d.subset(mask), s.camera) ** 2)))
     residual = _stats(e_held)["rms"] if held.any() else float(sel.chosen.rms or 0.0)
-    tilt = _tilt(lm, d)
+    tilt, lean = _tilt(lm, d), _lean(lm, d)
     delta = lm.delta(d.coords(lm.coordinates))
     change = (float(np.max(np.hypot(delta[:, 0], delta[:, 1]))), float(np.max(np.abs(delta[:, 2]))))
     std = _repeat_std(s, d, readings, lm)
@@ -125,6 +136,7 @@ def map_correction(s: MapSetup, readings: list[dict[str, Any]], motion_time: flo
               f"correction {change[0] * TO_MM:.4f} mm, {change[1] * TO_DEG:.4f} deg"
               + (f"; quill tilt {tilt['mean'] * 1e3:.3f} mrad ({len(tilt['raised'])} raised "
                  "features)" if tilt else "; no tilt term (no raised features)")
+              + (f"; lean {lean['mean'] * 1e3:.3f} mrad" if lean else "")
               + (f"; camera yaw {lm.tcf[s.camera][2] * TO_DEG:+.4f} deg"
                  if len(lm.tcf.get(s.camera, ())) > 2 else ""))
     data = {
@@ -138,10 +150,11 @@ def map_correction(s: MapSetup, readings: list[dict[str, Any]], motion_time: flo
         "turns": list(s.turns), "repeats": s.repeats, "offset": s.offset,
         "skipped": [{"feature": f, "turn": t, "why": w} for f, t, w in s.skipped],
         "readings": [{"feature": rd["feature"], "turn": rd["turn"], "repeat": rd["repeat"],
-                      "offset": list(rd.get("offset", (0.0, 0.0))), "q": rd["q"],
+                      "offset": list(rd.get("offset", (0.0, 0.0))),
+                      "depth": rd.get("depth", 0.0), "q": rd["q"],
                       "v": list(rd["v"])} for rd in readings],
         "gates": passed, "motion_time": motion_time, "compute_time": compute_time,
-        "tilt": tilt,
+        "tilt": tilt, "lean": lean, "defocus": s.defocus,
     }
     return Correction("local_map", {}, reason, data, {s.region: model})
 

@@ -12,6 +12,10 @@ directions spread over the sweeps and yaws; 0: at the centre): the camera is com
 over where the first sweep saw the feature at that yaw, shifted in its own axes, so the
 robot's error (up to a few mm) does not push the dot out of view. The offsets are what
 lets the map fit the camera's yaw (`robline.plan.local_map`); without them it has none.
+In the first sweep each look at a board dot is followed by a defocused one, the camera
+raised `defocus` (default 8 mm, within the camera's view depth; 0: none) straight up: it
+sees the dot that much farther along its leaning axis, which gives the map's lean term
+(eq. 6), the correction of points at another lever than the camera's (a held part).
 Every look
 uses one arm branch (`branch`, e.g. {elbow: right}; default: the one nearest the robot's
 joints now): a map holds for the branch it was made in, and the planner uses it only
@@ -35,14 +39,15 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from robline.calibration.local_fit import CANDIDATES, Readings, score
+from robline.calibration.local_fit import CANDIDATES, RAISED, Readings, score
 from robline.calibration.map_result import DEFAULT_GATES, map_correction
-from robline.calibration.moves import APPROACH, SPEED_SCALE, Mover, check_chain
+from robline.calibration.map_looks import Look, checked, ik, offset_at, offset_look, route
+from robline.calibration.moves import APPROACH, SPEED_SCALE, Mover
 from robline.calibration.options import Gates, StageOptions
 from robline.calibration.stage import CalibrationError, CalibrationStage, Correction, StageContext
 from robline.errors import RoblineError
@@ -50,31 +55,17 @@ from robline.geometry import se3
 from robline.geometry.units import UnitError, to_si
 from robline.plan.targets import in_footprint, lift, tcf_on_target
 from robline.robot.ik import Configuration
-from robline.trajectory.joint import plan_joint_move
 from robline.sensors.camera import CameraError, CameraModel, find_dot_nearest
 
 STAGE = "local_map"
-OPTIONS = ("region", "features", "camera", "turns", "repeats", "offset", "holdout", "models",
-           "lever", "branch", "search", "speed", "max_std", "max_change", "max_residual")
+OPTIONS = ("region", "features", "camera", "turns", "repeats", "offset", "defocus", "holdout",
+           "models", "lever", "branch", "search", "speed", "max_std", "max_change",
+           "max_residual")
 DEFAULT_TURNS = (0.0, math.radians(-60.0), math.radians(-120.0))
 DEFAULT_REPEATS = 3
 SEARCH = 8e-3  #: the nearest dot farther than this from where it is expected is refused [m]
 OFFSET = 4e-3  #: the dot's offset from the image centre in the later sweeps' looks [m]
-
-
-@dataclass(frozen=True)
-class Look:
-    """One planned look: the feature, the camera yaw [rad], the sweep (0-based), the joints
-    [rad | m] and the camera TCF commanded [m] (planned where the database has the
-    feature), and where the dot is wanted in the image, `offset` (X_v, Y_v) [m]."""
-
-    feature: str
-    turn: float
-    repeat: int
-    q: np.ndarray
-    T_m_v: np.ndarray
-    via: tuple[np.ndarray, ...] = ()  # joints to pass first (lifted clear of what is in the way)
-    offset: tuple[float, float] = (0.0, 0.0)
+DEFOCUS = 8e-3  #: how far the defocused looks raise the camera over a board dot [m]
 
 
 @dataclass(frozen=True)
@@ -89,6 +80,7 @@ class MapSetup:
     turns: list[float]
     repeats: int
     offset: float  # [m] the dot's offset in the later sweeps (0: at the centre)
+    defocus: float  # [m] the defocused looks' raise (0: none)
     candidates: list[str]
     lever: bool  # fit the camera's lever correction (local_map docstring)
     gates: Gates
@@ -178,19 +170,6 @@ def _choose(opts: StageOptions, context: StageContext) -> tuple[str, list[str], 
     return region, features, cam
 
 
-def _ik(robot: Any, T: np.ndarray, tool: str, seed: np.ndarray,
-        configuration: Configuration | None, what: str = "") -> tuple[np.ndarray, Configuration]:
-    """Joints [rad | m] and branch putting `tool` at `T` (on `configuration` if given);
-    with `what`, an unreachable pose is a CalibrationError naming it."""
-    try:
-        sol = robot.ik_tcf(T, tool, seed, configuration)
-    except RoblineError as exc:
-        if not what:
-            raise
-        raise CalibrationError(f"{STAGE}: {what} cannot be reached: {exc}") from None
-    return np.asarray(sol.q, dtype=float), sol.configuration
-
-
 def plan_map(options: dict[str, Any], context: StageContext) -> MapSetup:
     """Check the options and plan every look (no motion); refuse what cannot work."""
     opts = StageOptions(STAGE, options, OPTIONS)
@@ -231,7 +210,7 @@ def plan_map(options: dict[str, Any], context: StageContext) -> MapSetup:
         for t in turns:
             T_v = tcf_on_target(robot.T_m_frame(f) @ se3.pose(se3.rot_z(t), (0.0, 0.0, 0.0)))
             try:
-                qf, c = _ik(robot, T_v, cam, q, conf)
+                qf, c = ik(robot, T_v, cam, q, conf)
             except RoblineError as exc:
                 skipped.append((f, t, str(exc)))
                 continue
@@ -244,6 +223,8 @@ def plan_map(options: dict[str, Any], context: StageContext) -> MapSetup:
         per_feature[f] = got
     assert conf is not None  # every feature has a look
     offset = opts.quantity("offset", OFFSET, "length", 0.0, 5e-3)
+    defocus = opts.quantity("defocus", DEFOCUS, "length", 0.0, 10e-3)
+    plane = float(np.median([p[2] for p in p_m.values()]))  # as `Readings.of` takes it
     fit_names = [f for f in features if f not in holdout]
     if len(fit_names) < 3:
         raise CalibrationError(f"{STAGE}: {len(fit_names)} features to fit (after holding out "
@@ -254,79 +235,26 @@ def plan_map(options: dict[str, Any], context: StageContext) -> MapSetup:
         for k, f in enumerate(order):
             seq = per_feature[f] if k % 2 == 0 else per_feature[f][::-1]  # less wrist travel
             for t, qf, T_v in seq:
-                o = _offset(offset, r, turns.index(t), len(turns), repeats)
-                qo, o = _offset_look(robot, T_v, o, cam, qf, conf)
+                o = offset_at(offset, r, turns.index(t), len(turns), repeats)
+                qo, o = offset_look(robot, T_v, o, cam, qf, conf)
                 looks.append(Look(f, t, r, qo, T_v @ se3.trans(-o[0], -o[1], 0.0), offset=o))
+                if r == 0 and defocus > 0.0 and abs(p_m[f][2] - plane) <= RAISED:
+                    T_up = lift(T_v, defocus)
+                    looks.append(Look(f, t, r, ik(robot, T_up, cam, qf, conf, f"the camera "
+                                                   f"{defocus * 1e3:g} mm above {f!r}")[0],
+                                      T_up, depth=defocus))
     first, last = looks[0], looks[-1]
-    q_approach = _ik(robot, lift(first.T_m_v, APPROACH), cam, context.q, conf,
+    q_approach = ik(robot, lift(first.T_m_v, APPROACH), cam, context.q, conf,
                      f"the approach above {first.feature!r}")[0]
-    q_retract = _ik(robot, lift(last.T_m_v, APPROACH), cam, last.q, conf, "the retract")[0]
-    looks = _checked(looks, q_approach, lift(first.T_m_v, APPROACH), q_retract, context, cam,
+    q_retract = ik(robot, lift(last.T_m_v, APPROACH), cam, last.q, conf, "the retract")[0]
+    looks = checked(looks, q_approach, lift(first.T_m_v, APPROACH), q_retract, context, cam,
                      conf, speed)
     setup = MapSetup(region, cam, int(round(search / cam_model.pixel_size_xy[0])), features,
-                     holdout, turns, repeats, offset, candidates, lever, gates, speed, conf, T_e_v,
+                     holdout, turns, repeats, offset, defocus, candidates, lever, gates, speed,
+                     conf, T_e_v,
                      cam_model, p_m, q_approach, looks, q_retract, skipped)
     _check_design(setup, robot)
     return setup
-
-
-def _offset(radius: float, repeat: int, turn: int, turns: int, repeats: int
-            ) -> tuple[float, float]:
-    """Where a look wants the dot in the image (X_v, Y_v) [m]: the centre in the first sweep,
-    then `radius` from it in directions spread evenly over the later sweeps' looks of a
-    feature (one per sweep and yaw)."""
-    if repeat == 0 or radius <= 0.0:
-        return (0.0, 0.0)
-    n = (repeats - 1) * turns
-    a = 2.0 * math.pi * ((repeat - 1) * turns + turn) / n
-    return (radius * math.cos(a), radius * math.sin(a))
-
-
-def _offset_look(robot: Any, T_v: np.ndarray, o: tuple[float, float], cam: str, seed: np.ndarray,
-                 conf: Configuration) -> tuple[np.ndarray, tuple[float, float]]:
-    """Joints [rad | m] putting the camera so that a dot at `T_v` is seen at `o` [m], and
-    the offset used: `o`, else (near the arm's reach or a joint limit) the first reachable of
-    -o, o turned by +-90 deg and the centre."""
-    x, y = o
-    for ox, oy in ((x, y), (-x, -y), (-y, x), (y, -x), (0.0, 0.0)):
-        try:
-            return _ik(robot, T_v @ se3.trans(-ox, -oy, 0.0), cam, seed, conf)[0], (ox, oy)
-        except RoblineError:
-            if (ox, oy) == (0.0, 0.0):
-                raise
-    raise AssertionError("unreachable")  # the centre either returns or raises
-
-
-def _checked(looks: list[Look], q_approach: np.ndarray, T_approach: np.ndarray,
-             q_retract: np.ndarray, context: StageContext, cam: str, conf: Configuration,
-             speed: float) -> list[Look]:
-    """The looks, every move of the stage collision-checked (`context.check_path`; none:
-    the looks as they are). A move between two looks that would collide (the vacuum
-    beside the camera skims a tall part at the camera's working height) is made through
-    two configurations lifted by `APPROACH`: above where it leaves and above where it
-    goes; one that still collides is a CalibrationError naming it."""
-    check = context.check_path
-    if check is None:
-        return looks
-    robot, limits = context.robot, context.robot.robot.limits
-    check_chain(context, [(q_approach, f"the approach above {looks[0].feature!r}")], speed)
-    out: list[Look] = []
-    q, T = q_approach, T_approach
-    for k in looks:
-        what = f"the camera over {k.feature!r} at {math.degrees(k.turn):g} deg"
-        try:
-            check(plan_joint_move(q, k.q, limits, speed).q, f"the move to {what}")
-            out.append(k)
-        except RoblineError:
-            up = (_ik(robot, lift(T, APPROACH), cam, q, conf, f"the lift before {what}")[0],
-                  _ik(robot, lift(k.T_m_v, APPROACH), cam, k.q, conf, f"the lift above {what}")[0])
-            check_chain(context, [(up[0], f"a lift on the way to {what}"),
-                                  (up[1], f"a lift on the way to {what}"), (k.q, what)],
-                        speed, q)
-            out.append(replace(k, via=up))
-        q, T = k.q, k.T_m_v
-    check_chain(context, [(q_retract, "the retract")], speed, q)
-    return out
 
 
 def _check_design(s: MapSetup, robot: Any) -> None:
@@ -335,7 +263,8 @@ def _check_design(s: MapSetup, robot: Any) -> None:
     fit = [k for k in s.looks if k.feature not in s.holdout]
     T = [robot.robot.fk(k.q) for k in fit]
     d = Readings.of(T, [k.offset for k in fit], [s.p_m[k.feature] for k in fit], s.T_e_v,
-                    [k.feature for k in fit], [k.q for k in fit])
+                    [k.feature for k in fit], [k.q for k in fit],
+                    depth=[k.depth for k in fit])
     scores = [score(d, c, s.lever, fits_yaw(s)) for c in s.candidates]
     if all(sc.mse is None for sc in scores):
         why = "; ".join(f"{sc.model}: {sc.why}" for sc in scores)
@@ -366,22 +295,29 @@ class LocalMapStage(CalibrationStage):
         mover.go(s.q_approach, f"the approach above {s.looks[0].feature!r}")
         readings: list[dict[str, Any]] = []
         first: dict[tuple[str, float], tuple[float, float]] = {}  # the first sweep's dot
+        q_prev, T_prev = s.q_approach, lift(s.looks[0].T_m_v, APPROACH)
         for k in s.looks:
             what = f"the camera over {k.feature!r} at {math.degrees(k.turn):g} deg"
-            for v in k.via:
-                mover.go(v, f"a lift on the way to {what}")
-            q_look, offset = k.q, k.offset
+            q_look, T_look, offset, via = k.q, k.T_m_v, k.offset, k.via
             seen0 = first.get((k.feature, k.turn))
-            if k.offset != (0.0, 0.0) and seen0 is not None:  # over where the dot was seen
+            if k.depth > 0.0 and seen0 is not None:  # raised over the look before: where it was
+                offset = seen0
+            elif k.offset != (0.0, 0.0) and seen0 is not None:  # over where the dot was seen
                 T_seen = k.T_m_v @ se3.trans(seen0[0] + k.offset[0], seen0[1] + k.offset[1], 0.0)
                 try:
-                    q_look, offset = _offset_look(robot, T_seen, k.offset, s.camera, k.q,
-                                                  s.configuration)
+                    q_look, offset = offset_look(robot, T_seen, k.offset, s.camera, k.q,
+                                                 s.configuration)
+                    T_look = T_seen @ se3.trans(-offset[0], -offset[1], 0.0)
+                    via = route(context, q_prev, T_prev, k, q_look, T_look, s.camera,
+                                s.configuration, s.speed)
                 except RoblineError as exc:
                     mover.go(s.q_retract, "the retract")
-                    raise CalibrationError(f"{STAGE}: {what} cannot be reached: {exc}; nothing "
-                                           "was changed") from None
+                    raise CalibrationError(f"{STAGE}: {what} (re-centred on the dot): {exc}; "
+                                           "nothing was changed") from None
+            for v in via:
+                mover.go(v, f"a lift on the way to {what}")
             mover.go(q_look, what)
+            q_prev, T_prev = q_look, T_look
             want = s.model.vision_to_pixel(*offset)
             try:  # the dot nearest where it is wanted; one farther than `search` is not it
                 m = find_dot_nearest(camera.capture(), want)
@@ -398,7 +334,7 @@ class LocalMapStage(CalibrationStage):
             v = s.model.pixel_to_vision(m.x_px, m.y_px)
             first.setdefault((k.feature, k.turn), (float(v[0]), float(v[1])))
             readings.append({"feature": k.feature, "turn": k.turn, "repeat": k.repeat, "q": q,
-                             "offset": offset, "T_m_e": robot.robot.fk(q),
+                             "offset": offset, "depth": k.depth, "T_m_e": robot.robot.fk(q),
                              "v": (float(v[0]), float(v[1]))})
         mover.go(s.q_retract, "the retract")
         return map_correction(s, readings, mover.motion_time, time.perf_counter() - t_start)

@@ -38,7 +38,7 @@ from robline.calibration.stage import CalibrationError, CalibrationStage, Correc
 from robline.errors import RoblineError
 from robline.geometry import se3
 from robline.plan.compensation import Compensator
-from robline.plan.local_map import perturb, predict
+from robline.plan.map_use import perturb, predict
 from robline.plan.targets import lift, tcf_on_target
 from robline.sensors.camera import CameraError, CameraModel, find_dot_nearest
 

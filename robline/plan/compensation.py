@@ -4,7 +4,7 @@ A target lies in a region when its frame's origin is inside the region's footpri
 `size` [x, y] from the region frame's origin, `robline.plan.targets.in_footprint`). If that
 region has a local error model in the snapshot (late binding: the model of the revision the
 step is planned at), every goal of the target (approach, contact, retract) is commanded
-where the model says the TRUE tool lands on the goal (`local_map.compensate_q`: the map
+where the model says the TRUE tool lands on the goal (`map_use.compensate_q`: the map
 is evaluated at the command, on the arm branch it was made in, and its tilt term at the
 height of the point that must land: the TCF, or in a pick or a place the part's origin,
 which rests on the board where the map was measured). A target outside every
@@ -25,7 +25,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from robline.plan.local_map import LocalMap, LocalMapError, compensate_q
+from robline.plan.local_map import LocalMap, LocalMapError
+from robline.plan.map_use import compensate_q
 from robline.cell.snapshot import Snapshot
 from robline.cell.spec import BASE
 from robline.geometry import inv
@@ -88,11 +89,14 @@ class Compensator:
     def goal(self, target: str, T_m_target: np.ndarray | None, T_m_tcf: np.ndarray,
              T_e_tcf: np.ndarray, tool: str, q_goal: np.ndarray, configuration: Configuration,
              solve: Callable[[np.ndarray, Configuration], np.ndarray],
-             height: float | None = None) -> tuple[np.ndarray, np.ndarray, Compensation]:
+             height: float | None = None, lever: float | None = None
+             ) -> tuple[np.ndarray, np.ndarray, Compensation]:
         """(command T_m_tcf [m], its joints, the record) of a goal of `target` (at
         `T_m_target`; None: not a target, never corrected). `q_goal`, `configuration`:
         the uncorrected IK; `solve(T, configuration)` the IK near it; `height` [m] of the
-        point that must land (None: the TCF goal's; the map's tilt term depends on it)."""
+        point that must land (None: the TCF goal's; the map's tilt term depends on it) and
+        `lever` [m] its depth below the flange (None: on the TCF's axis at `height`; the
+        lean term depends on it)."""
         if T_m_target is None:
             return T_m_tcf, q_goal, Compensation(target, None, note="not a target")
         r = self.region_at(T_m_target)
@@ -107,7 +111,7 @@ class Compensator:
                 note=f"in {r.name} on arm branch {configuration}, mapped on {r.configuration}")
         T_cmd, q, delta = compensate_q(r.map, T_m_tcf, T_e_tcf,
                                        lambda T: solve(T, configuration), tool, q_goal=q_goal,
-                                       height=height)
+                                       height=height, lever=lever)
         assert q is not None
         note = f"in {r.name}: {r.map.model} map of revision {r.revision}"
         return T_cmd, q, Compensation(target, r.name, r.revision,

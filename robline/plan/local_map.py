@@ -73,7 +73,24 @@ post of known height); without them the map has none (a 20 mm tall part located 
 top face then carries 20 mm times the tilt, up to 0.06 mm on the virtual SCARA). The model
 is that of a flange turned about a horizontal axis: every point of the tool at height z
 moves by (4), so a goal is corrected at the height of the point that must land (the TCF,
-or the origin of the part the tool picks or places: `compensate_q`'s `height`).
+or the origin of the part the tool picks or places: `map_use.compensate_q`'s `height`).
+
+The lean. The camera sees the board at its own lever: its TCF lies l_c below the flange
+(along the flange's Z). Every tilt of the flange's axis from the board's normal (the quill's
+tilt and the wrist axis's, which turns with the arm) moves a point l below the flange by
+l times that tilt, so a point at another lever is off by (l - l_c) (kx, ky)(s) more than the
+map says at its height:
+
+    (dx, dy)(s, z, l) = (dx, dy)(s, z) + (l - l_c) (kx, ky)(s)                        (6)
+
+A part held by the vacuum is a point of the flange's rigid body from its pick to its place:
+its origin, 16 mm nearer the flange than the camera's TCF for a 4 mm chip, lands off by
+16 mm (k(place) - Rz(turn) k(pick)) when the wrist turns between them (about 20 um on the
+virtual SCARA for 1 mrad of wrist tilt), unless both are corrected by (6). (kx, ky) =
+(lambda(u) . c_kx, lambda(u) . c_ky) of degree `lean_degree` (-1: none) is fitted from
+defocused looks: the camera raised by d straight up over a board dot sees it d farther
+along its (leaning) axis, off by d (kx, ky) (the quill's part of it included: it is raised
+along the quill). `lever` is l_c [m] (0 with no lean term).
 
 The camera's yaw. The camera's TCF stage fixes the yaw of its vision frame v only to about
 0.05-0.4 deg on a robot with errors (its 8 mm move is turned by the robot's error gradient).
@@ -86,18 +103,14 @@ that put the dot at known offsets in the image (`local_map`'s `offset`) separate
 is fitted with the rest (`tcf` then holds (eps_x, eps_y, psi) for the camera) and the
 camera is compensated with its vision frame turned by psi (`camera_tcf`).
 
-Use: `predict(model, T_m_e, q, height)` is delta at a nominal configuration (q: its joints,
-needed by a joint map; height: of the point [m], default the map's plane); `perturb` is (1); `compensate(model, T_m_tcf_goal, T_e_tcf, solve, tool)`
-the command whose true TCF lands on the goal: the fixed point of T_cmd = unperturb(T_goal,
-delta(T_cmd)); each iteration shrinks the error by the map's gradient (~0.005), so two
-leave ~10 nm of a 1 mm correction; a
-joint map needs `solve`, the nominal IK of a TCF pose on the map's branch.
+Use (`robline.plan.map_use`): the prediction at a point, eq. (1)'s perturbation and the
+compensated command.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any
@@ -115,7 +128,6 @@ COORDINATES = ("xy", "joints", "harmonic")
 #: unit of the polynomial variable u by coordinates [m | rad]
 SCALES = {"xy": 0.1, "joints": 0.3, "harmonic": 0.3}
 ARM_JOINTS = (0, 1)  #: the joints of the `joints` coordinates (model order)
-COMPENSATE_ITERATIONS = 2
 
 
 class LocalMapError(RoblineError):
@@ -144,11 +156,15 @@ class LocalMap:
     height: float = 0.0  # z0: the map's plane [m] in the base frame
     tx: tuple[float, ...] = ()  # [m/m] on monomials of degree <= tilt_degree
     ty: tuple[float, ...] = ()
+    lean_degree: int = -1  # -1: no lean term (eq. 6)
+    lever: float = 0.0  # l_c: the camera's TCF below the flange [m]
+    kx: tuple[float, ...] = ()  # [m/m] on monomials of degree <= lean_degree
+    ky: tuple[float, ...] = ()
 
     @property
     def parameters(self) -> int:
         return (len(self.dx) + len(self.dy) + len(self.dtheta) + sum(map(len, self.tcf.values()))
-                + len(self.tx) + len(self.ty))
+                + len(self.tx) + len(self.ty) + len(self.kx) + len(self.ky))
 
     def camera_tcf(self, tool: str | None, T_e_tcf: np.ndarray) -> np.ndarray:
         """`tool`'s TCF [m] as this map has it: the database's `T_e_tcf` with the map's
@@ -162,16 +178,24 @@ class LocalMap:
             T[:3, :3] = T[:3, :3] @ se3.rot_z(float(corr[2]))
         return T
 
-    def tilt(self, s: Sequence[float] | np.ndarray) -> np.ndarray:
-        """(tx, ty) [m/m] of eq. (4) at coordinates s (2,) or (N, 2); zeros without a tilt."""
+    def _slope(self, s: Sequence[float] | np.ndarray, degree: int, cx: tuple[float, ...],
+               cy: tuple[float, ...]) -> np.ndarray:
         p = np.asarray(s, dtype=float)
         u = (np.atleast_2d(p)[:, :2] - np.asarray(self.origin)) / self.scale
-        if self.tilt_degree < 0:
+        if degree < 0:
             out = np.zeros((len(u), 2))
         else:
-            T = basis(u, self.tilt_degree)
-            out = np.stack([T @ np.asarray(self.tx), T @ np.asarray(self.ty)], axis=1)
+            T = basis(u, degree)
+            out = np.stack([T @ np.asarray(cx), T @ np.asarray(cy)], axis=1)
         return out[0] if p.ndim == 1 else out
+
+    def tilt(self, s: Sequence[float] | np.ndarray) -> np.ndarray:
+        """(tx, ty) [m/m] of eq. (4) at coordinates s (2,) or (N, 2); zeros without a tilt."""
+        return self._slope(s, self.tilt_degree, self.tx, self.ty)
+
+    def lean(self, s: Sequence[float] | np.ndarray) -> np.ndarray:
+        """(kx, ky) [m/m] of eq. (6) at coordinates s (2,) or (N, 2); zeros without a lean."""
+        return self._slope(s, self.lean_degree, self.kx, self.ky)
 
     def coords(self, p_xy: np.ndarray, q: np.ndarray | None) -> np.ndarray:
         """The map's coordinates of configurations: flange positions p_xy (N, 2) [m] or
@@ -207,10 +231,18 @@ class LocalMap:
         return [(i, j, cx, cy) for (i, j), cx, cy in
                 zip(exponents(self.tilt_degree), self.tx, self.ty)]
 
-    def delta_at(self, s0: float, s1: float, height: float | None = None
-                 ) -> tuple[float, float, float]:
+    @cached_property
+    def _lean_terms(self) -> list[tuple[int, int, float, float]]:
+        if self.lean_degree < 0:
+            return []
+        return [(i, j, cx, cy) for (i, j), cx, cy in
+                zip(exponents(self.lean_degree), self.kx, self.ky)]
+
+    def delta_at(self, s0: float, s1: float, height: float | None = None,
+                 lever: float | None = None) -> tuple[float, float, float]:
         """`delta` at one point (s0, s1) for a point at `height` [m] (None: the map's plane,
-        eq. 1; else eq. 4), in scalar arithmetic (the planner's inner loop)."""
+        eq. 1; else eq. 4) and `lever` [m] below the flange (None: the camera's; else eq.
+        6), in scalar arithmetic (the planner's inner loop)."""
         u, v = (s0 - self.origin[0]) / self.scale, (s1 - self.origin[1]) / self.scale
         dx = dy = dt = 0.0
         xy, th = self._terms
@@ -231,6 +263,12 @@ class LocalMap:
                 m = dz * u ** i * v ** j
                 dx += cx * m
                 dy += cy * m
+        if lever is not None and self.lean_degree >= 0:
+            dl = lever - self.lever
+            for i, j, cx, cy in self._lean_terms:
+                m = dl * u ** i * v ** j
+                dx += cx * m
+                dy += cy * m
         return dx, dy, dt
 
     def to_json(self) -> dict[str, Any]:
@@ -242,7 +280,8 @@ class LocalMap:
                 "scale": self.scale, "dx": list(self.dx), "dy": list(self.dy),
                 "dtheta": list(self.dtheta), "tcf": {k: list(v) for k, v in self.tcf.items()},
                 "tilt_degree": self.tilt_degree, "height": self.height, "tx": list(self.tx),
-                "ty": list(self.ty), "frame": "base", "units": "m, rad"}
+                "ty": list(self.ty), "lean_degree": self.lean_degree, "lever": self.lever,
+                "kx": list(self.kx), "ky": list(self.ky), "frame": "base", "units": "m, rad"}
 
     @classmethod
     def from_json(cls, d: Mapping[str, Any], where: str = "a region model") -> LocalMap:
@@ -266,24 +305,31 @@ class LocalMap:
                      {str(k): tuple(float(x) for x in v) for k, v in d["tcf"].items()},
                      int(d.get("tilt_degree", -1)), float(d.get("height", 0.0)),
                      tuple(float(v) for v in d.get("tx", ())),
-                     tuple(float(v) for v in d.get("ty", ())))
+                     tuple(float(v) for v in d.get("ty", ())),
+                     int(d.get("lean_degree", -1)), float(d.get("lever", 0.0)),
+                     tuple(float(v) for v in d.get("kx", ())),
+                     tuple(float(v) for v in d.get("ky", ())))
         except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
             raise bad(f"{type(exc).__name__}: {exc}") from None
-        nx, nt, nz = lm.xy_degree, lm.theta_degree, lm.tilt_degree
-        if min(nx, nt) < 0 or nz < -1:
-            raise bad(f"negative degree {nx}, {nt}, {nz}")
+        nx, nt, nz, nl = lm.xy_degree, lm.theta_degree, lm.tilt_degree, lm.lean_degree
+        if min(nx, nt) < 0 or min(nz, nl) < -1:
+            raise bad(f"negative degree {nx}, {nt}, {nz}, {nl}")
         n, m = xy_terms(lm.coordinates, nx), len(exponents(nt, lm.theta_constant))
         k = len(exponents(nz)) if nz >= 0 else 0
         if len(lm.dx) != n or len(lm.dy) != n or len(lm.dtheta) != m:
             raise bad(f"degrees {nx}, {nt} need {n}, {n}, {m} coefficients")
         if len(lm.tx) != k or len(lm.ty) != k:
             raise bad(f"tilt degree {nz} needs {k}, {k} coefficients")
+        k = len(exponents(nl)) if nl >= 0 else 0
+        if len(lm.kx) != k or len(lm.ky) != k:
+            raise bad(f"lean degree {nl} needs {k}, {k} coefficients")
         sizes = (2,) if d["version"] < 3 else (2, 3)
         wrong = [t for t, v in lm.tcf.items() if len(v) not in sizes]
         if wrong:
             raise bad(f"the camera correction of {wrong[0]!r} needs "
                       f"{' or '.join(map(str, sizes))} values (x, y[, yaw])")
-        values = [*lm.origin, lm.scale, lm.height, *lm.dx, *lm.dy, *lm.dtheta, *lm.tx, *lm.ty,
+        values = [*lm.origin, lm.scale, lm.height, lm.lever, *lm.dx, *lm.dy, *lm.dtheta, *lm.tx,
+                  *lm.ty, *lm.kx, *lm.ky,
                   *(x for v in lm.tcf.values() for x in v)]
         if not all(math.isfinite(v) for v in values) or lm.scale <= 0:
             raise bad("a value is not finite, or the scale is not positive")
@@ -295,79 +341,5 @@ def as_map(model: LocalMap | Mapping[str, Any]) -> LocalMap:
     return model if isinstance(model, LocalMap) else LocalMap.from_json(model)
 
 
-def predict(model: LocalMap | Mapping[str, Any], T_m_e: np.ndarray,
-            q: np.ndarray | None = None, height: float | None = None) -> np.ndarray:
-    """delta = (dx, dy, dtheta) [m, m, rad] at the nominal flange pose `T_m_e` (joints `q`
-    [rad | m], needed by a joint map) for a point of the tool at `height` [m] in the base
-    frame (None: at the map's plane, eq. 1; else eq. 4)."""
-    lm = as_map(model)
-    s = lm.coords(np.asarray(T_m_e)[:2, 3], q)[0]
-    out = lm.delta(s)
-    if height is not None:
-        out[:2] += (height - lm.height) * lm.tilt(s)
-    return out
-
-
-def perturb(T_m_e: np.ndarray, delta: Sequence[float]) -> np.ndarray:
-    """Eq. (1): the true flange pose for the nominal one and its error delta."""
-    T = np.array(T_m_e, dtype=float)
-    T[:3, :3] = se3.rot_z(float(delta[2])) @ T[:3, :3]
-    T[0, 3] += delta[0]
-    T[1, 3] += delta[1]
-    return T
-
-
-def unperturb(T_m_e_true: np.ndarray, delta: Sequence[float]) -> np.ndarray:
-    """The inverse of `perturb`: the nominal pose whose true pose is `T_m_e_true` (eq. 1
-    turns about the flange origin and shifts independently: undo both)."""
-    return perturb(T_m_e_true, (-float(delta[0]), -float(delta[1]), -float(delta[2])))
-
-
-def compensate_q(model: LocalMap | Mapping[str, Any], T_m_tcf_goal: np.ndarray,
-                 T_e_tcf: np.ndarray, solve: Callable[[np.ndarray], np.ndarray] | None = None,
-                 tool: str | None = None, iterations: int = COMPENSATE_ITERATIONS,
-                 q_goal: np.ndarray | None = None, height: float | None = None
-                 ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
-    """The TCF pose to command so that the TRUE TCF of `tool` (TCF `T_e_tcf` as the database
-    has it) lands on `T_m_tcf_goal` [m], the joints `solve` gives for it (None without
-    `solve`) and delta there. `solve(T_m_tcf) -> q` is the nominal IK of the tool on the
-    map's branch (`q_goal`: its answer for the goal, if known); an xy map does without it.
-    The map's lever and yaw correction applies if `tool` is the camera that made it. `height` [m]:
-    of the point that must land (eq. 4; None: the TCF goal's own), e.g. the origin of a
-    part the tool holds: the whole tool moves as the map says, and the tilt part of it
-    depends on the height it is evaluated at."""
-    lm = as_map(model)
-    if lm.coordinates != "xy" and solve is None:
-        raise LocalMapError(f"compensating with a {lm.model} map needs the IK (`solve`)")
-    T_e_true = lm.camera_tcf(tool, T_e_tcf)
-    goal = np.asarray(T_m_tcf_goal, dtype=float) @ se3.inv(T_e_true)  # the true flange wanted
-    cmd = goal
-    q = q_goal if q_goal is not None or solve is None else solve(T_m_tcf_goal)
-    delta: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    j0, j1 = ARM_JOINTS
-    z = float(np.asarray(T_m_tcf_goal)[2, 3]) if height is None else float(height)
-    for _ in range(iterations):
-        if lm.coordinates == "xy":
-            delta = lm.delta_at(float(cmd[0, 3]), float(cmd[1, 3]), z)
-        else:
-            assert q is not None
-            delta = lm.delta_at(float(q[j0]), float(q[j1]), z)
-        cmd = unperturb(goal, delta)
-        if solve is not None:
-            q = solve(cmd @ T_e_tcf)
-    return cmd @ T_e_tcf, q, np.array(delta)
-
-
-def compensate(model: LocalMap | Mapping[str, Any], T_m_tcf_goal: np.ndarray,
-               T_e_tcf: np.ndarray, solve: Callable[[np.ndarray], np.ndarray] | None = None,
-               tool: str | None = None, iterations: int = COMPENSATE_ITERATIONS,
-               height: float | None = None) -> np.ndarray:
-    """The TCF pose to command so that the TRUE TCF of `tool` lands on `T_m_tcf_goal` [m]
-    (`compensate_q` without the joints)."""
-    return compensate_q(model, T_m_tcf_goal, T_e_tcf, solve, tool, iterations,
-                        height=height)[0]
-
-
 __all__ = ["ARM_JOINTS", "COORDINATES", "READS", "LocalMap", "LocalMapError", "SCALES", "as_map",
-           "basis", "compensate", "compensate_q", "exponents", "perturb", "predict",
-           "unperturb", "xy_design", "xy_terms"]
+           "basis", "exponents", "xy_design", "xy_terms"]

@@ -19,6 +19,7 @@ import numpy as np
 from robline.errors import DatabaseError, IKError, SourceMark, TaskFileError
 from robline.geometry import inv, pose_error
 from robline.plan.compensation import Compensator
+from robline.plan.map_use import lever_of
 from robline.plan.motion import (Action, Compensation, Held, Motion, PlanError, PlannedStep,
                                  PlanState)
 from robline.plan.targets import lift, tcf_on_target
@@ -177,10 +178,10 @@ class Planner:
                 mark: SourceMark, speed: float | None, configuration: Configuration | None = None,
                 allow: frozenset[frozenset[str]] = frozenset(),
                 target: tuple[str, np.ndarray] | None = None,
-                height: float | None = None) -> Motion:
+                height: float | None = None, lever: float | None = None) -> Motion:
         """A motion whose TRUE TCF goal is `T_m_tcf`; a goal of `target` (its name and pose
         in m) in a mapped region is commanded pre-corrected, for the point at `height` [m]
-        (None: the TCF) to land."""
+        and `lever` [m] below the flange (None: the TCF) to land."""
         sol = self._ik(T_m_tcf, tool, s.q, mark, label, configuration)
         T_e_tcf = self._tcf(tool)
         T_cmd, q, comp = T_m_tcf, sol.q, None
@@ -194,7 +195,7 @@ class Planner:
                     raise PlanError(f"{label} (pre-corrected): {exc}", mark) from None
 
             T_cmd, q, comp = self._comp.goal(target[0], target[1], T_m_tcf, T_e_tcf, tool, sol.q,
-                                             sol.configuration, solve, height)
+                                             sol.configuration, solve, height, lever)
             self._targets.append(comp)
         corrected = comp is not None and comp.corrected
         held = s.held.get(tool)
@@ -357,19 +358,22 @@ class Planner:
         """Joint move above `T_goal` by the approach, line down, vacuum, dwell, line up by the
         retract; `at_contact()` updates what is held when the vacuum switches. Every goal
         is one of `target` (name, pose in m): pre-corrected if it lies in a mapped region,
-        for the part's origin at `height` [m] (at the contact) to land."""
+        for the part's origin at `height` [m] (at the contact) to land, all at its lever
+        below the flange at the contact (so the line down stays one line)."""
         label = describe(step)
+        lever = lever_of(T_goal, self._tcf(tool), height)
         items: list[Motion | Action] = [
             self._motion("joint", f"{label}: to approach", tool, lift(T_goal, step.approach), s,
-                         mark, None, target=target, height=height),
+                         mark, None, target=target, height=height, lever=lever),
             self._motion("line", f"{label}: approach", tool, T_goal, s, mark, step.speed,
-                         allow=allow, target=target, height=height),
+                         allow=allow, target=target, height=height, lever=lever),
             Action(vacuum, f"{label}: {vacuum.replace('_', ' ')}", tool=tool, part=step.part),
             Action("wait", f"{label}: dwell", seconds=step.dwell),
         ]
         at_contact()
         items.append(self._motion("line", f"{label}: retract", tool, lift(T_goal, step.retract), s,
-                                  mark, step.speed, allow=allow, target=target, height=height))
+                                  mark, step.speed, allow=allow, target=target, height=height,
+                                  lever=lever))
         return items
 
     def _place(self, step: st.Place, s: PlanState) -> list[Motion | Action]:

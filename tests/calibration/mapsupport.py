@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from robline.plan.local_map import compensate
+from robline.plan.map_use import compensate
 from robline.calibration.moves import Mover
 from robline.calibration.stage import apply_correction, get_stage
 from robline.cell.spec import FrameSpec

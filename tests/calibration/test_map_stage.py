@@ -31,6 +31,9 @@ def test_a_mapped_region_puts_the_camera_on_held_out_features(tmp_path, region) 
     assert c.data["model"] == "joint_harmonic"  # the data choose the SCARA's own form
     tilt = c.data["tilt"]
     assert (tilt["raised"], tilt["degree"]) == (posts, 1) if posts else tilt == {}
+    lean = c.data["lean"]  # from the defocused looks at the board's own dots
+    assert lean["degree"] == 1 and lean["lever"] == pytest.approx(0.150, abs=2e-3)
+    assert sorted(lean["features"]) == sorted(f for f in c.data["features"] if f not in posts)
     assert c.data["residual"] < 0.02 * MM  # the held-out RMS: about the repeatability
     rev = apply_correction(rig.db, c)
     model = rig.db.region_model(region)

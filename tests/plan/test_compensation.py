@@ -11,7 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from robline.plan.local_map import LocalMap, perturb, predict
+from robline.plan.local_map import LocalMap
+from robline.plan.map_use import perturb, predict
 from robline.cell.db import CellDatabase
 from robline.cell.loader import load_cell
 from robline.geometry import inv, se3
@@ -181,4 +182,34 @@ def test_a_tilted_map_corrects_picks_at_the_part_origin_and_moves_at_the_tcf(db,
     assert z - part_z == pytest.approx(0.014)
     delta = predict(m, flange, mv.q_goal, z)
     assert delta[:2] == pytest.approx(0.014 * np.array(tilt), abs=1e-9)
+    assert np.abs(perturb(flange, delta) @ mv.T_e_tcf - mv.T_m_tcf_target).max() < 1e-9
+
+
+def test_a_leaning_map_corrects_a_pick_at_its_contact_lever_and_a_move_at_the_tcfs(
+        db, tmp_path) -> None:
+    """Eq. (6) of robline.plan.local_map: a pick's three goals are corrected alike, for the
+    part's origin at the contact (4 mm under the cup: 134 mm below the flange), so the line
+    down stays vertical; a plain move of the vacuum for its TCF (130 mm), 20 mm nearer the
+    flange than the camera's (150 mm)."""
+    lean = (1e-3, -2e-3)  # [m/m]
+    m = model(branch(db), 0.0) | {"lean_degree": 0, "lever": 0.150, "kx": [lean[0]],
+                                  "ky": [lean[1]]}
+    db.apply({}, "calibration", "map p_region", models={"p_region": m})
+    steps = "  - pick: chip1\n  - movel: {to: chip1_grip, offset: [0, 0, 10]}\n"
+    job = Job(script(tmp_path, steps), db)
+    plan = job.plan(HOME)
+    assert plan.ok, plan.errors
+    fk = job.robot.robot.fk
+    part_z = db.resolve("base", "chip1")[2, 3]
+    for label in ("pick chip1: to approach", "pick chip1: approach", "pick chip1: retract"):
+        (mo,) = motions(plan, label)
+        flange = fk(mo.q_goal)
+        assert mo.T_e_tcf[2, 3] == pytest.approx(0.130)
+        delta = predict(m, flange, mo.q_goal, part_z, 0.134)
+        assert delta[:2] == pytest.approx(-0.016 * np.array(lean), abs=1e-12)
+        assert np.abs(perturb(flange, delta) @ mo.T_e_tcf - mo.T_m_tcf_target).max() < 1e-9
+    (mv,) = motions(plan, "movel to chip1_grip")
+    flange = fk(mv.q_goal)
+    delta = predict(m, flange, mv.q_goal, mv.T_m_tcf_target[2, 3], 0.130)
+    assert delta[:2] == pytest.approx(-0.020 * np.array(lean), abs=1e-12)
     assert np.abs(perturb(flange, delta) @ mv.T_e_tcf - mv.T_m_tcf_target).max() < 1e-9

@@ -9,10 +9,10 @@ import math
 import numpy as np
 import pytest
 
-from robline.calibration.local_fit import (CANDIDATES, Readings, fit, misses, parameters, score,
-                                           select, tilt_degree)
-from robline.plan.local_map import (LocalMap, LocalMapError, as_map, compensate,
-                                    compensate_q, perturb, predict, unperturb, xy_terms)
+from robline.calibration.local_fit import (CANDIDATES, Readings, fit, lean_degree, misses,
+                                           parameters, score, select, tilt_degree)
+from robline.plan.local_map import LocalMap, LocalMapError, as_map, xy_terms
+from robline.plan.map_use import compensate, compensate_q, lever_of, perturb, predict, unperturb
 from robline.geometry import se3
 
 MM, DEG = 1e-3, math.pi / 180
@@ -38,44 +38,53 @@ PLANE = 0.012  #: the board features' height [m]
 
 
 def true_map(model: str, rng: np.random.Generator, lever: bool, size: float = 2e-4,
-             eps: tuple[float, float] = (0.0, 0.0), tilt: int = -1) -> LocalMap:
+             eps: tuple[float, ...] = (0.0, 0.0), tilt: int = -1, lean: int = -1) -> LocalMap:
     """A random field of candidate `model` (coefficients about `size` m, dtheta ~0.1 deg;
-    a tilt of degree `tilt`, about 2 mrad, at the plane `PLANE`)."""
+    a tilt of degree `tilt`, about 2 mrad, at the plane `PLANE`; a lean of degree `lean`,
+    about 1 mrad, for the camera's lever)."""
     coordinates, nx, nt = CANDIDATES[model]
     n, m = xy_terms(coordinates, nx), (nt + 1) * (nt + 2) // 2 - (1 if lever else 0)
-    w = (tilt + 1) * (tilt + 2) // 2
+    w, g = (tilt + 1) * (tilt + 2) // 2, (lean + 1) * (lean + 2) // 2
     origin = (0.33, -0.38) if coordinates == "xy" else (-0.86, 1.5)
     return LocalMap(model, coordinates, nx, nt, not lever, origin,
                     0.1 if coordinates == "xy" else 0.3, tuple(rng.normal(0, size, n)),
                     tuple(rng.normal(0, size, n)), tuple(rng.normal(0, 2e-3, m)),
                     {"camera": eps} if lever else {}, tilt, PLANE,
-                    tuple(rng.normal(0, 2e-3, w)), tuple(rng.normal(0, 2e-3, w)))
+                    tuple(rng.normal(0, 2e-3, w)), tuple(rng.normal(0, 2e-3, w)),
+                    lean, float(T_E_V[2, 3]) if lean >= 0 else 0.0,
+                    tuple(rng.normal(0, 1e-3, g)), tuple(rng.normal(0, 1e-3, g)))
 
 
 def readings(truth: LocalMap, rng: np.random.Generator, noise: float = 0.0,
              repeats: int = 1, features: dict[str, np.ndarray] = FEATURES,
-             offset: float = 0.0) -> Readings:
+             offset: float = 0.0, depth: float = 0.0) -> Readings:
     """The camera over each feature at each yaw, the true flange `truth` off the nominal
     (and its true camera turned by the map's yaw, if it has one); `offset` [m]: the dot
-    wanted that far from the image centre, in a direction turning from look to look."""
+    wanted that far from the image centre, in a direction turning from look to look;
+    `depth` [m]: each look at a board dot followed by one with the camera raised that far
+    (the dot seen through a flange raised by depth, at the lever l_c + depth: eq. 6)."""
     T_e_true = truth.camera_tcf("camera", T_E_V)
-    T, v, pf, names, q = [], [], [], [], []
+    T, v, pf, names, q, deep = [], [], [], [], [], []
     for r in range(repeats):
         for name, p in features.items():
             for j, t in enumerate(TURNS):
                 a = 2.1 * (r * len(TURNS) + j)
                 T_v = se3.pose(se3.rot_z(t) @ se3.rot_x(math.pi), p) @ se3.trans(
                     -offset * math.cos(a), -offset * math.sin(a), 0.0)
-                T_nom = T_v @ se3.inv(T_E_V)
-                qk = joints_of(T_nom[:2, 3])
-                T_true = perturb(T_nom, predict(truth, T_nom, qk, float(p[2])))
-                pv = se3.inv(T_true @ T_e_true) @ np.append(p, 1.0)
-                T.append(T_nom)
-                v.append(pv[:2] + rng.normal(0.0, noise, 2))
-                pf.append(p)
-                names.append(name)
-                q.append(qk)
-    return Readings.of(T, v, pf, T_E_V, names, q)
+                on_board = abs(p[2] - PLANE) < 1e-9  # as the stage: no defocused post looks
+                for dz in (0.0, depth) if depth and on_board else (0.0,):
+                    T_nom = se3.trans(0.0, 0.0, dz) @ T_v @ se3.inv(T_E_V)
+                    qk = joints_of(T_nom[:2, 3])
+                    lever = None if truth.lean_degree < 0 else truth.lever + dz
+                    T_true = perturb(T_nom, predict(truth, T_nom, qk, float(p[2]), lever))
+                    pv = se3.inv(T_true @ T_e_true) @ np.append(p, 1.0)  # seen along Z_v
+                    T.append(T_nom)
+                    v.append(pv[:2] + rng.normal(0.0, noise, 2))
+                    pf.append(p)
+                    names.append(name)
+                    q.append(qk)
+                    deep.append(dz)
+    return Readings.of(T, v, pf, T_E_V, names, q, depth=deep)
 
 
 @pytest.mark.parametrize("model", ["affine", "quadratic", "cubic", "joint_quadratic",
@@ -111,6 +120,64 @@ def test_the_cameras_yaw_is_recovered_from_looks_at_offsets(model: str) -> None:
     T_e_cmd = T_cmd @ se3.inv(T_E_V)
     T_true = perturb(T_e_cmd, predict(truth, T_e_cmd, q)) @ truth.camera_tcf("camera", T_E_V)
     assert np.allclose(T_true, goal, atol=1e-9)
+
+
+@pytest.mark.parametrize("lean", [0, 1])
+def test_a_lean_is_recovered_exactly_from_defocused_looks(lean: int) -> None:
+    """Eq. (6): looks with the camera raised 8 mm over each board dot give the lean."""
+    rng = np.random.default_rng(37)
+    truth = true_map("joint_harmonic", rng, True, size=1e-3, eps=(0.2 * MM, 0.1 * MM),
+                     tilt=0, lean=lean)
+    d = readings(truth, rng, features=FEATURES | dict(list(POSTS.items())[:2]), depth=8 * MM)
+    assert set(d.defocused()) == set(FEATURES) and lean_degree(d, "harmonic") == 1
+    got = fit(d, "joint_harmonic", True, origin=truth.origin, lean=lean)
+    assert (got.lean_degree, got.lever) == (lean, pytest.approx(0.150))
+    for name in ("dx", "dy", "tx", "ty", "kx", "ky"):
+        assert np.allclose(getattr(got, name), getattr(truth, name), atol=1e-11, rtol=0), name
+    assert np.max(misses(got, d, "camera")) < 1e-12
+    assert got.parameters == parameters("joint_harmonic", True, 0, False, lean) == \
+        parameters("joint_harmonic", True, 0) + (lean + 1) * (lean + 2)
+    # the focused looks alone have no lean, and miss the raised camera by depth x lean
+    deep = d.depths() > 0
+    flat = fit(d.subset(~deep), "joint_harmonic", True, origin=truth.origin)
+    assert flat.lean_degree == -1
+    s = d.coords("harmonic")[deep]
+    expect = 8 * MM * np.hypot(*truth.lean(s).T)
+    assert misses(flat, d.subset(deep), "camera") == pytest.approx(expect, rel=1e-6)
+    assert as_map(got.to_json()) == got
+
+
+def test_the_lean_applies_at_the_lever_of_the_point_that_lands() -> None:
+    """A point nearer the flange than the camera's TCF (the vacuum's, 130 mm; a 4 mm chip's
+    origin under it, 134 mm) is corrected by (l - l_c) times the lean; the camera's own
+    point (150 mm) not at all."""
+    rng = np.random.default_rng(41)
+    lm = true_map("joint_harmonic", rng, True, lean=1)
+    T_e_vac = se3.trans(-0.054, -0.017, 0.130)
+    goal = se3.pose(se3.rot_z(0.4) @ se3.rot_x(math.pi), (0.31, -0.36, PLANE + 0.004))
+    assert lever_of(goal, T_e_vac) == pytest.approx(0.130)
+    assert lever_of(goal, T_e_vac, PLANE) == pytest.approx(0.134)
+    assert lever_of(goal, T_E_V) == pytest.approx(lm.lever)
+
+    def solve(T: np.ndarray) -> np.ndarray:
+        return joints_of((T @ se3.inv(T_e_vac))[:2, 3])
+
+    for height, lever in ((None, 0.130), (PLANE, 0.134)):
+        T_cmd, q, delta = compensate_q(lm, goal, T_e_vac, solve, "vacuum", iterations=6,
+                                       height=height)
+        fl = T_cmd @ se3.inv(T_e_vac)
+        z = goal[2, 3] if height is None else height
+        d_pt = predict(lm, fl, joints_of(fl[:2, 3]), z, lever)
+        assert delta == pytest.approx(d_pt, abs=1e-15)
+        s = lm.coords(fl[:2, 3], joints_of(fl[:2, 3]))[0]
+        bare = predict(lm, fl, joints_of(fl[:2, 3]), z)
+        assert d_pt[:2] - bare[:2] == pytest.approx((lever - 0.150) * lm.lean(s), abs=1e-15)
+        assert np.abs(perturb(fl, d_pt) @ T_e_vac - goal).max() < 1e-13, height
+    # a map of version 2 has no lean: it reads with none
+    v2 = {k: v for k, v in lm.to_json().items() if k not in ("lean_degree", "lever", "kx", "ky")}
+    assert LocalMap.from_json(v2 | {"version": 2}).lean_degree == -1
+    with pytest.raises(LocalMapError, match="lean degree 1 needs 3, 3"):
+        LocalMap.from_json(lm.to_json() | {"kx": [0.0]})
 
 
 def test_a_known_field_is_recovered_within_the_noise() -> None:
