@@ -41,9 +41,12 @@ Options (-o KEY=VALUE, the same as a task's calibrate step; lengths mm, angles d
               focus_range (6 mm), focus_step (0.5 mm), speed, max_std_z, max_change_z,
               max_focus_mismatch
   rigid_body: frame (required), features (those under it), camera, touch (vacuum, or none),
-              mode (3d | 2d), sigma (0.1 mm), k_sigma (5), max_rotation (15), max_shift (5 mm)
+              mode (3d | 2d), looks (8), sigma (0.1 mm), k_sigma (5), max_rotation (15),
+              max_shift (5 mm)
   local_map:  region (required), features (those in its footprint, not on parts), camera,
-              turns ([0, -60, -120] deg), repeats (3), holdout ([]), models (all), lever (true),
+              turns ([0, -60, -120] deg), repeats (5 sweeps), offset (4 mm: the dot off the
+              image centre after the first sweep, for the camera's yaw), defocus (8 mm: the
+              defocused looks, for the lean), holdout ([]), models (all), lever (true),
               search (8 mm), speed (50%), max_std {xy}, max_change {xy, theta}, max_residual
 """
 
@@ -254,6 +257,14 @@ def map_report(data: dict[str, Any]) -> list[str]:
         f"height above the board" if tilt else
         "no tilt term: no feature raised above the board (a part located by its top face "
         "carries its height times the quill's tilt)")
+    lean = data.get("lean") or {}
+    lines.append(
+        f"lean ({'constant' if lean['degree'] == 0 else 'affine'}, from defocused looks at "
+        f"{len(lean['features'])} features): {lean['min'] * 1e3:.3f}..{lean['max'] * 1e3:.3f} "
+        f"mrad over the looks, i.e. {lean['mean'] * 0.016 * TO_MM:.4f} mm sideways for a point "
+        f"16 mm nearer the flange than the camera's TCF (a held 4 mm part's origin)" if lean else
+        "no lean term: no defocused looks (a held part's origin at another lever than the "
+        "camera's TCF carries the difference times the flange's lean)")
     lines.append(f"largest correction {mm(data['change'][0])} mm, "
                  f"{data['change'][1] * TO_DEG:.4f} deg; gates passed: "
                  + "; ".join(data.get("gates", [])))

@@ -62,8 +62,10 @@ def test_the_calibrated_assembly_meets_every_tolerance(tmp_path: Path, capsys) -
     for r in rows:  # compensation on: within the held-out bar at every one
         off, on = np.hypot(*r["off_mm_mm_deg"][:2]), np.hypot(*r["on_mm_mm_deg"][:2])
         assert on < 0.045 < 0.1 < off, r
+        assert abs(r["on_mm_mm_deg"][2]) <= 0.02  # the theta: the camera's yaw fitted
     maps = [c for s in data["steps"] for c in s["calibrations"] if c["stage"] == "local_map"]
     assert maps[0]["data"]["tilt"]["degree"] == 1 and not maps[1]["data"]["tilt"]
+    assert all(m["data"]["lean"]["degree"] == 1 for m in maps)
 
 
 def test_bad_simulation_key_is_located_before_anything_runs(cell_copy: Path, capsys) -> None:

@@ -62,7 +62,7 @@ OPTIONS = ("region", "features", "camera", "turns", "repeats", "offset", "defocu
            "models", "lever", "branch", "search", "speed", "max_std", "max_change",
            "max_residual")
 DEFAULT_TURNS = (0.0, math.radians(-60.0), math.radians(-120.0))
-DEFAULT_REPEATS = 3
+DEFAULT_REPEATS = 5  #: sweeps: the map's noise at a point goes as 1 / sqrt(sweeps)
 SEARCH = 8e-3  #: the nearest dot farther than this from where it is expected is refused [m]
 OFFSET = 4e-3  #: the dot's offset from the image centre in the later sweeps' looks [m]
 DEFOCUS = 8e-3  #: how far the defocused looks raise the camera over a board dot [m]

@@ -44,8 +44,9 @@ from robline.sensors.camera import CameraError, CameraModel, find_dot_nearest
 
 OPTIONS = ("frame", "features", "camera", "touch", "mode", "looks", "sigma", "k_sigma",
            "max_rotation", "max_shift", "clearance", "overtravel", "touch_speed", "speed")
-LOOKS = 5  #: images of each feature, each after a fresh arrival (averaged): a part's yaw
-#: from two fiducials 8 mm apart has a std of about 0.04 deg with 5 (0.055 with 3)
+LOOKS = 8  #: images of each feature, each after a fresh arrival (averaged): a part's yaw
+#: from two fiducials 8 mm apart has a std of about 0.04 deg with 5 (0.055 with 3), its
+#: position 0.0026 mm per axis with 5 and 0.0021 with 8 (the cylinder's tolerance is 0.0381)
 LOOK_LIFT = 5e-3  #: the camera backs off this far between looks [m]
 SIGMA = 0.1e-3  #: default measurement uncertainty on an uncompensated robot [m]
 MAX_SHIFT = 5e-3  #: the largest shift of F' accepted by default [m]

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from robline.calibration.stage import CalibrationError, apply_correction, get_stage
+from robline.cli_calibrate import map_report
 from robline.sim.cell import VirtualCell
 
 from mapsupport import DEG, MM, calibrated_rig, camera_misses, mapping_spec
@@ -48,6 +49,9 @@ def test_a_mapped_region_puts_the_camera_on_held_out_features(tmp_path, region) 
     # the camera's yaw, fitted from the looks at offsets, puts its vision frame on the
     # goal's yaw within the 0.02 deg (its TCF stage leaves 0.03 deg on this seed)
     assert len(c.data["tcf"]["camera"]) == 3 and "camera yaw" in c.reason
+    report = "\n".join(map_report(c.data))  # what `robline calibrate` prints of it
+    assert "yaw" in report and "from the looks at offsets" in report
+    assert "lean (affine, from defocused looks at 8 features)" in report
     assert np.abs(on[:, 2]).max() < THETA_TOL < np.abs(off[:, 2]).mean()
 
 
