@@ -38,9 +38,10 @@ at most 1.5x the oracle's; with it off, the tight parts (position tolerance <= 0
 the cylinder in hole3 and block6 in hole6) fail (success below 10 % each). Also the
 calibration's motion time (the executed time of the `calibrate` steps) and the run time.
 
-Run time: a default run (200 seeds, 600 runs) took 10-12 minutes on the 2-core machine with
-the calibrated task of 2026-12-13 (per run: off 0.3 s, on 4 s, oracle 1.5 s); stages added to
-that task add their time to "on". Progress is printed every 5 % of the runs.
+Run time: a default run (200 seeds, 600 runs) took 44 minutes on the 2-core machine with
+the calibrated task of 2026-12-13, 17:00 (per run: off 0.4 s, on 24 s, oracle 2 s; the maps'
+5 sweeps and images are most of "on"); `--ways on` alone takes about as long. Progress is
+printed every 5 % of the runs.
 
 It is a benchmark, not a test: it asserts nothing and tunes nothing (the noise is the cell's).
 """
