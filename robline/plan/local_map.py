@@ -225,18 +225,11 @@ class LocalMap:
         return xy, th
 
     @cached_property
-    def _tilt_terms(self) -> list[tuple[int, int, float, float]]:
-        if self.tilt_degree < 0:
-            return []
-        return [(i, j, cx, cy) for (i, j), cx, cy in
-                zip(exponents(self.tilt_degree), self.tx, self.ty)]
-
-    @cached_property
-    def _lean_terms(self) -> list[tuple[int, int, float, float]]:
-        if self.lean_degree < 0:
-            return []
-        return [(i, j, cx, cy) for (i, j), cx, cy in
-                zip(exponents(self.lean_degree), self.kx, self.ky)]
+    def _slope_terms(self) -> tuple[list[tuple[int, int, float, float]], ...]:
+        """(exponents, x, y coefficients) of the tilt (eq. 4) and of the lean (eq. 6)."""
+        return tuple([] if n < 0 else [(i, j, x, y) for (i, j), x, y in zip(exponents(n), cx, cy)]
+                     for n, cx, cy in ((self.tilt_degree, self.tx, self.ty),
+                                       (self.lean_degree, self.kx, self.ky)))
 
     def delta_at(self, s0: float, s1: float, height: float | None = None,
                  lever: float | None = None) -> tuple[float, float, float]:
@@ -257,16 +250,13 @@ class LocalMap:
             dy += cy * m
         for i, j, c in th:
             dt += c * u ** i * v ** j
-        if height is not None and self.tilt_degree >= 0:
-            dz = height - self.height
-            for i, j, cx, cy in self._tilt_terms:
-                m = dz * u ** i * v ** j
-                dx += cx * m
-                dy += cy * m
-        if lever is not None and self.lean_degree >= 0:
-            dl = lever - self.lever
-            for i, j, cx, cy in self._lean_terms:
-                m = dl * u ** i * v ** j
+        tilt, lean = self._slope_terms
+        for by, terms in ((None if height is None else height - self.height, tilt),
+                          (None if lever is None else lever - self.lever, lean)):
+            if by is None:
+                continue
+            for i, j, cx, cy in terms:
+                m = by * u ** i * v ** j
                 dx += cx * m
                 dy += cy * m
         return dx, dy, dt
