@@ -12,8 +12,9 @@ joints: joint_harmonic (7; 8: eq. 5 of `robline.plan.local_map`, the SCARA's own
 form, dtheta constant), joint_affine (9; 10), joint_quadratic (15; 16), joint_cubic (23; 24).
 
 Camera yaw (`yaw`, with `lever`): psi of `robline.plan.local_map`, one more parameter,
-determined only by looks that put the dot at offsets in the image (without them the
-design is singular and the fit refuses it).
+determined only by looks that put the dot at offsets in the image (without them it is all
+but confounded with the field, so the stage fits it only with offsets:
+`map_stage.fits_yaw`).
 
 Tilt (eq. 4): readings of features raised above the map's plane (`RAISED`: beyond the
 camera's depth of field, a dot on a gauge post) add (z - z0) (tx, ty)(u) to eq. (3), fitted
@@ -180,7 +181,8 @@ def _slope_degree(d: Readings, coordinates: str, raised: list[str]) -> int:
 
 
 def _predicted(lm: LocalMap, d: Readings, camera: str | None) -> np.ndarray:
-    """Eq. (3)'s right side, with eq. (4), for the readings (N, 2) [m]."""
+    """Eq. (3)'s right side, with eqs. (4) and (6) and the camera's yaw, for the readings
+    (N, 2) [m]."""
     s = d.coords(lm.coordinates)
     dl = lm.delta(s)
     dl[:, :2] += (d.h + d.z0 - lm.height)[:, None] * lm.tilt(s) + d.depths()[:, None] * lm.lean(s)
