@@ -14,7 +14,7 @@ form, dtheta constant), joint_affine (9; 10), joint_quadratic (15; 16), joint_cu
 Camera yaw (`yaw`, with `lever`): psi of `robline.plan.local_map`, one more parameter,
 determined only by looks that put the dot at offsets in the image (without them it is all
 but confounded with the field, so the stage fits it only with offsets:
-`map_stage.fits_yaw`).
+`MapSetup.fits_yaw`).
 
 Tilt (eq. 4): readings of features raised above the map's plane (`RAISED`: beyond the
 camera's depth of field, a dot on a gauge post) add (z - z0) (tx, ty)(u) to eq. (3), fitted
@@ -39,7 +39,7 @@ parameters and a design with a condition number below `MAX_CONDITION`.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -81,11 +81,11 @@ class Readings:
     feature: tuple[str, ...]
     h: np.ndarray
     z0: float
+    w: np.ndarray
+    zv: np.ndarray
+    depth: np.ndarray
+    lever: float
     q: np.ndarray | None = None
-    w: np.ndarray | None = None
-    zv: np.ndarray | None = None
-    depth: np.ndarray | None = None
-    lever: float = 0.0
 
     @classmethod
     def of(cls, T_m_e: Sequence[np.ndarray], v: Sequence[Sequence[float]],
@@ -108,42 +108,27 @@ class Readings:
         R = np.array([T[:2, :2] for T in T_m_e])
         qa = None if q is None else np.array(q, dtype=float)
         z = np.array([float(pf[2]) if len(pf) > 2 else 0.0 for pf in p_feature])
-        if z0 is None:  # the median over the features (not the readings)
-            per = dict(zip(feature, z))
-            plane = float(np.median(list(per.values()))) if per else 0.0
-        else:
-            plane = float(z0)
+        plane = plane_of(dict(zip(feature, z)).values()) if z0 is None else float(z0)
+        n = len(p)
         return cls(np.array(p), np.array(a), R[:, :, 0], R[:, :, 1], np.array(r),
-                   tuple(feature), z - plane, plane, qa, np.array(w).reshape(-1, 2), np.array(zv),
-                   None if depth is None else np.array(depth, dtype=float),
-                   float(np.asarray(T_e_v)[2, 3]))
+                   tuple(feature), z - plane, plane, np.array(w).reshape(n, 2), np.array(zv),
+                   np.zeros(n) if depth is None else np.array(depth, dtype=float),
+                   float(np.asarray(T_e_v)[2, 3]), qa)
 
     def subset(self, keep: np.ndarray) -> Readings:
         return Readings(self.p[keep], self.a[keep], self.ex[keep], self.ey[keep], self.r[keep],
                         tuple(f for f, k in zip(self.feature, keep) if k), self.h[keep],
-                        self.z0, None if self.q is None else self.q[keep],
-                        None if self.w is None else self.w[keep],
-                        None if self.zv is None else self.zv[keep],
-                        None if self.depth is None else self.depth[keep], self.lever)
-
-    def seen(self) -> tuple[np.ndarray, np.ndarray]:
-        """`w` (zeros if not given) and `zv` (-1 if not given)."""
-        n = len(self)
-        return (np.zeros((n, 2)) if self.w is None else self.w,
-                -np.ones(n) if self.zv is None else self.zv)
+                        self.z0, self.w[keep], self.zv[keep], self.depth[keep], self.lever,
+                        None if self.q is None else self.q[keep])
 
     def raised(self) -> list[str]:
         """The features raised above (or below) the plane by more than `RAISED`."""
         return list(dict.fromkeys(f for f, h in zip(self.feature, self.h)
                                   if abs(h) > RAISED))
 
-    def depths(self) -> np.ndarray:
-        """`depth`, zeros if not given (N,) [m]."""
-        return np.zeros(len(self)) if self.depth is None else self.depth
-
     def defocused(self) -> list[str]:
         """The features with a reading beyond the object plane by more than `RAISED`."""
-        return list(dict.fromkeys(f for f, z in zip(self.feature, self.depths())
+        return list(dict.fromkeys(f for f, z in zip(self.feature, self.depth)
                                   if abs(z) > RAISED))
 
     def coords(self, coordinates: str) -> np.ndarray:
@@ -156,6 +141,13 @@ class Readings:
 
     def __len__(self) -> int:
         return len(self.feature)
+
+
+def plane_of(heights: Iterable[float]) -> float:
+    """The map's plane z0 [m]: the median of its features' heights (one per feature, not
+    per reading; 0 with none)."""
+    z = list(heights)
+    return float(np.median(z)) if z else 0.0
 
 
 def tilt_degree(d: Readings, coordinates: str) -> int:
@@ -185,11 +177,11 @@ def _predicted(lm: LocalMap, d: Readings, camera: str | None) -> np.ndarray:
     (N, 2) [m]."""
     s = d.coords(lm.coordinates)
     dl = lm.delta(s)
-    dl[:, :2] += (d.h + d.z0 - lm.height)[:, None] * lm.tilt(s) + d.depths()[:, None] * lm.lean(s)
+    dl[:, :2] += (d.h + d.z0 - lm.height)[:, None] * lm.tilt(s) + d.depth[:, None] * lm.lean(s)
     eps = lm.tcf.get(camera or "", (0.0, 0.0))
     lever = d.a + eps[0] * d.ex + eps[1] * d.ey
     if len(eps) > 2:  # the camera's yaw turns the seen offset: (Rz(zv psi) - I) w
-        w, zv = d.seen()
+        w, zv = d.w, d.zv
         cp, sp = math.cos(eps[2]) - 1.0, zv * math.sin(eps[2])
         lever = lever + np.stack([cp * w[:, 0] - sp * w[:, 1], sp * w[:, 0] + cp * w[:, 1]], axis=1)
     c, s = np.cos(dl[:, 2]), np.sin(dl[:, 2])
@@ -236,7 +228,7 @@ def fit(d: Readings, model: str, lever: bool = True, camera: str = "camera",
     C = basis(u, nt, not lever)
     nl = lean_degree(d, coordinates) if lean is None else lean
     Tz = (d.h[:, None] * basis(u, nz)) if nz >= 0 else np.zeros((len(d), 0))
-    Kz = (d.depths()[:, None] * basis(u, nl)) if nl >= 0 else np.zeros((len(d), 0))
+    Kz = (d.depth[:, None] * basis(u, nl)) if nl >= 0 else np.zeros((len(d), 0))
     n, m, N = Jx.shape[1] // 2, C.shape[1], len(d)
     w, g = Tz.shape[1], Kz.shape[1]
     yaw = yaw and lever
@@ -250,7 +242,7 @@ def fit(d: Readings, model: str, lever: bool = True, camera: str = "camera",
     E = np.block([[d.ex[:, :1], d.ey[:, :1]], [d.ex[:, 1:], d.ey[:, 1:]]]) if lever else None
     c = np.zeros(k)
     ax, ay = d.a[:, 0], d.a[:, 1]
-    (wx, wy), zv = d.seen()[0].T, d.seen()[1]
+    (wx, wy), zv = d.w.T, d.zv
     rr = np.concatenate([d.r[:, 0], d.r[:, 1]])
     for _ in range(GN_ITERATIONS):
         th = C @ c[2 * n:2 * n + m]
@@ -369,4 +361,4 @@ def select(d: Readings, candidates: Sequence[str] | None = None, lever: bool = T
 
 
 __all__ = ["CANDIDATES", "RAISED", "Readings", "Score", "Selection", "fit", "lean_degree",
-           "misses", "parameters", "residuals", "score", "select", "tilt_degree"]
+           "misses", "parameters", "plane_of", "residuals", "score", "select", "tilt_degree"]

@@ -53,7 +53,7 @@ def _repeat_std(s: MapSetup, d: Readings, readings: list[dict[str, Any]], lm: Lo
         return None
     groups: dict[tuple[str, float], list[int]] = {}
     for i, rd in enumerate(readings):
-        groups.setdefault((rd["feature"], rd["turn"], rd.get("depth", 0.0)), []).append(i)
+        groups.setdefault((rd["feature"], rd["turn"], rd["depth"]), []).append(i)
     res = residuals(lm, d, s.camera)
     dev = [res[idx] - res[idx].mean(axis=0) for idx in groups.values() if len(idx) > 1]
     if not dev:
@@ -62,38 +62,27 @@ def _repeat_std(s: MapSetup, d: Readings, readings: list[dict[str, Any]], lm: Lo
     return [float(np.sqrt(np.mean(all_dev[:, 0] ** 2))), float(np.sqrt(np.mean(all_dev[:, 1] ** 2)))]
 
 
-def _tilt(lm: LocalMap, d: Readings) -> dict[str, Any]:
-    """The fitted tilt (eq. 4 of `robline.plan.local_map`) over the readings: its degree,
-    the plane [m], the raised features and |(tx, ty)| [m/m] (empty: no tilt term)."""
-    if lm.tilt_degree < 0:
+def _slope(degree: int, values: np.ndarray, **about: Any) -> dict[str, Any]:
+    """A fitted slope over the readings (the tilt, eq. 4 of `robline.plan.local_map`, or the
+    lean, eq. 6): its degree, what `about` says of it and |slope| [m/m] (empty: no term)."""
+    if degree < 0:
         return {}
-    t = np.hypot(*lm.tilt(d.coords(lm.coordinates)).T)
-    return {"degree": lm.tilt_degree, "height": lm.height, "raised": d.raised(),
-            "mean": float(np.mean(t)), "min": float(np.min(t)), "max": float(np.max(t))}
-
-
-def _lean(lm: LocalMap, d: Readings) -> dict[str, Any]:
-    """The fitted lean (eq. 6): its degree, the camera's lever [m], the defocused features
-    and |(kx, ky)| [m/m] over the readings (empty: no lean term)."""
-    if lm.lean_degree < 0:
-        return {}
-    k = np.hypot(*lm.lean(d.coords(lm.coordinates)).T)
-    return {"degree": lm.lean_degree, "lever": lm.lever, "features": d.defocused(),
-            "mean": float(np.mean(k)), "min": float(np.min(k)), "max": float(np.max(k))}
+    t = np.hypot(*values.T)
+    return {"degree": degree, **about, "mean": float(np.mean(t)), "min": float(np.min(t)),
+            "max": float(np.max(t))}
 
 
 def map_correction(s: MapSetup, readings: list[dict[str, Any]], motion_time: float,
                    compute_time: float) -> Correction:
     """Fit, select, score, gate; the correction carrying the region's new model."""
-    from robline.calibration.map_stage import fits_yaw
     d = Readings.of([rd["T_m_e"] for rd in readings], [rd["v"] for rd in readings],
                     [s.p_m[rd["feature"]] for rd in readings], s.T_e_v,
                     [rd["feature"] for rd in readings], [rd["q"] for rd in readings],
-                    depth=[rd.get("depth", 0.0) for rd in readings])
+                    depth=[rd["depth"] for rd in readings])
     held = np.array([rd["feature"] in s.holdout for rd in readings])
     fit_d = d.subset(~held)
     try:
-        sel = select(fit_d, s.candidates, s.lever, s.camera, fits_yaw(s))
+        sel = select(fit_d, s.candidates, s.lever, s.camera, s.fits_yaw)
     except LocalMapError as exc:
         raise CalibrationError(f"local_map: {exc}; the database is unchanged") from None
     lm = sel.map
@@ -104,7 +93,9 @@ def map_correction(s: MapSetup, readings: list[dict[str, Any]], motion_time: flo
         mask = np.array([g == f for g in d.feature])
         per_feature[f] = float(np.sqrt(np.mean(misses(lm, d.subset(mask), s.camera) ** 2)))
     residual = _stats(e_held)["rms"] if held.any() else float(sel.chosen.rms or 0.0)
-    tilt, lean = _tilt(lm, d), _lean(lm, d)
+    s_map = d.coords(lm.coordinates)
+    tilt = _slope(lm.tilt_degree, lm.tilt(s_map), height=lm.height, raised=d.raised())
+    lean = _slope(lm.lean_degree, lm.lean(s_map), lever=lm.lever, features=d.defocused())
     delta = lm.delta(d.coords(lm.coordinates))
     change = (float(np.max(np.hypot(delta[:, 0], delta[:, 1]))), float(np.max(np.abs(delta[:, 2]))))
     std = _repeat_std(s, d, readings, lm)
@@ -150,8 +141,7 @@ def map_correction(s: MapSetup, readings: list[dict[str, Any]], motion_time: flo
         "turns": list(s.turns), "repeats": s.repeats, "offset": s.offset,
         "skipped": [{"feature": f, "turn": t, "why": w} for f, t, w in s.skipped],
         "readings": [{"feature": rd["feature"], "turn": rd["turn"], "repeat": rd["repeat"],
-                      "offset": list(rd.get("offset", (0.0, 0.0))),
-                      "depth": rd.get("depth", 0.0), "q": rd["q"],
+                      "offset": list(rd["offset"]), "depth": rd["depth"], "q": rd["q"],
                       "v": list(rd["v"])} for rd in readings],
         "gates": passed, "motion_time": motion_time, "compute_time": compute_time,
         "tilt": tilt, "lean": lean, "defocus": s.defocus,

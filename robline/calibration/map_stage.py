@@ -44,7 +44,7 @@ from typing import Any
 
 import numpy as np
 
-from robline.calibration.local_fit import CANDIDATES, RAISED, Readings, score
+from robline.calibration.local_fit import CANDIDATES, RAISED, Readings, plane_of, score
 from robline.calibration.map_result import DEFAULT_GATES, map_correction
 from robline.calibration.map_looks import Look, checked, ik, offset_at, offset_look, route
 from robline.calibration.moves import APPROACH, SPEED_SCALE, Mover
@@ -93,6 +93,11 @@ class MapSetup:
     looks: list[Look]
     q_retract: np.ndarray
     skipped: list[tuple[str, float, str]]  # (feature, turn, why) not reachable
+
+    @property
+    def fits_yaw(self) -> bool:
+        """Whether the map fits the camera's yaw: with its lever, from looks at offsets."""
+        return self.lever and self.offset > 0.0 and self.repeats > 1
 
 
 def _names(opts: StageOptions, key: str, default: list[str]) -> list[str]:
@@ -224,7 +229,7 @@ def plan_map(options: dict[str, Any], context: StageContext) -> MapSetup:
     assert conf is not None  # every feature has a look
     offset = opts.quantity("offset", OFFSET, "length", 0.0, 5e-3)
     defocus = opts.quantity("defocus", DEFOCUS, "length", 0.0, 10e-3)
-    plane = float(np.median([p[2] for p in p_m.values()]))  # as `Readings.of` takes it
+    plane = plane_of(p[2] for p in p_m.values())
     fit_names = [f for f in features if f not in holdout]
     if len(fit_names) < 3:
         raise CalibrationError(f"{STAGE}: {len(fit_names)} features to fit (after holding out "
@@ -265,16 +270,11 @@ def _check_design(s: MapSetup, robot: Any) -> None:
     d = Readings.of(T, [k.offset for k in fit], [s.p_m[k.feature] for k in fit], s.T_e_v,
                     [k.feature for k in fit], [k.q for k in fit],
                     depth=[k.depth for k in fit])
-    scores = [score(d, c, s.lever, fits_yaw(s)) for c in s.candidates]
+    scores = [score(d, c, s.lever, s.fits_yaw) for c in s.candidates]
     if all(sc.mse is None for sc in scores):
         why = "; ".join(f"{sc.model}: {sc.why}" for sc in scores)
         raise CalibrationError(f"{STAGE}: the planned looks at {len(set(d.feature))} features "
                                f"of {s.region!r} cannot determine any model ({why})")
-
-
-def fits_yaw(s: MapSetup) -> bool:
-    """Whether the map fits the camera's yaw: with its lever, from looks at offsets."""
-    return s.lever and s.offset > 0.0 and s.repeats > 1
 
 
 class LocalMapStage(CalibrationStage):

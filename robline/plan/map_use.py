@@ -33,12 +33,7 @@ def predict(model: LocalMap | Mapping[str, Any], T_m_e: np.ndarray,
     (None: the camera's; else eq. 6)."""
     lm = as_map(model)
     s = lm.coords(np.asarray(T_m_e)[:2, 3], q)[0]
-    out = lm.delta(s)
-    if height is not None:
-        out[:2] += (height - lm.height) * lm.tilt(s)
-    if lever is not None:
-        out[:2] += (lever - lm.lever) * lm.lean(s)
-    return out
+    return np.array(lm.delta_at(float(s[0]), float(s[1]), height, lever))
 
 
 def lever_of(T_m_tcf: np.ndarray, T_e_tcf: np.ndarray, height: float | None = None) -> float:

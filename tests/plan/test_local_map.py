@@ -138,7 +138,7 @@ def test_a_lean_is_recovered_exactly_from_defocused_looks(lean: int) -> None:
     assert got.parameters == parameters("joint_harmonic", True, 0, False, lean) == \
         parameters("joint_harmonic", True, 0) + (lean + 1) * (lean + 2)
     # the focused looks alone have no lean, and miss the raised camera by depth x lean
-    deep = d.depths() > 0
+    deep = d.depth > 0
     flat = fit(d.subset(~deep), "joint_harmonic", True, origin=truth.origin)
     assert flat.lean_degree == -1
     s = d.coords("harmonic")[deep]
