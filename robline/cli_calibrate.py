@@ -262,7 +262,8 @@ def map_report(data: dict[str, Any]) -> list[str]:
         f"lean ({'constant' if lean['degree'] == 0 else 'affine'}, from defocused looks at "
         f"{len(lean['features'])} features): {lean['min'] * 1e3:.3f}..{lean['max'] * 1e3:.3f} "
         f"mrad over the looks, i.e. {lean['mean'] * 0.016 * TO_MM:.4f} mm sideways for a point "
-        f"16 mm nearer the flange than the camera's TCF (a held 4 mm part's origin)" if lean else
+        f"16 mm nearer the flange than the camera's TCF (a held 4 mm part's origin)"
+        + _lean_choice(lean.get("scores") or []) if lean else
         "no lean term: no defocused looks (a held part's origin at another lever than the "
         "camera's TCF carries the difference times the flange's lean)")
     lines.append(f"largest correction {mm(data['change'][0])} mm, "
@@ -270,6 +271,16 @@ def map_report(data: dict[str, Any]) -> list[str]:
                  + "; ".join(data.get("gates", [])))
     lines.append(f"robot motion {data['motion_time']:.1f} s, computing {data['compute_time']:.2f} s")
     return lines
+
+
+def _lean_choice(scores: list[dict[str, Any]]) -> str:
+    """How the lean's degree was chosen (`robline.calibration.map_select`)."""
+    from robline.calibration.map_select import LEAN_NAMES
+
+    got = [f"{LEAN_NAMES[sc['degree']]} {sc['loo_rms'] * TO_MM:.4f} mm RMS" for sc in scores
+           if sc.get("loo_rms") is not None]
+    return ("; its degree chosen by leave-one-out over the defocused looks (" + ", ".join(got)
+            + "; the simplest within one standard error)") if got else ""
 
 
 def calibration_summary(data: dict[str, Any]) -> str:

@@ -65,7 +65,9 @@ def test_the_calibrated_assembly_meets_every_tolerance(tmp_path: Path, capsys) -
         assert abs(r["on_mm_mm_deg"][2]) <= 0.02  # the theta: the camera's yaw fitted
     maps = [c for s in data["steps"] for c in s["calibrations"] if c["stage"] == "local_map"]
     assert maps[0]["data"]["tilt"]["degree"] == 1 and not maps[1]["data"]["tilt"]
-    assert all(m["data"]["lean"]["degree"] == 1 for m in maps)
+    for m in maps:  # a lean in both, constant within the noise: its degree chosen by the data
+        lean = m["data"]["lean"]
+        assert lean["degree"] == 0 and [sc["degree"] for sc in lean["scores"]] == [0, 1]
 
 
 def test_bad_simulation_key_is_located_before_anything_runs(cell_copy: Path, capsys) -> None:

@@ -19,21 +19,14 @@ but confounded with the field, so the stage fits it only with offsets:
 Tilt (eq. 4): readings of features raised above the map's plane (`RAISED`: beyond the
 camera's depth of field, a dot on a gauge post) add (z - z0) (tx, ty)(u) to eq. (3), fitted
 with the rest: constant with one or two raised features, affine in u with three or more
-that span the region (`tilt_degree`). Raised features are never held out in the folds
-below (each determines the tilt where it stands; the planar candidates are scored on the
-board's own features).
+that span the region (`tilt_degree`).
 
 Lean (eq. 6): defocused readings (the camera raised `depth` over a board dot, beyond
-`RAISED`) add depth (kx, ky)(u), of the degree `lean_degree` gives (as `tilt_degree`, over
-the features with defocused readings); the camera's lever l_c is `Readings.lever`.
+`RAISED`) add depth (kx, ky)(u), of degree at most `lean_degree` (as `tilt_degree`, over
+the features with defocused readings; `robline.calibration.map_select` chooses the degree
+by the data); the camera's lever l_c is `Readings.lever`.
 
-Selection (`select`): leave-one-feature-out, every reading of a feature (all its yaws and
-repeats) held out together; the score of a candidate is the RMS of the held-out misses
-|r_k - model_k| [m]. The chosen candidate is the simplest whose mean squared held-out miss
-is within one standard error (over the folds) of the best one (the one-standard-error
-rule: a richer model must beat a simpler one by more than the scatter of the estimate).
-A candidate is not scored unless every fold keeps `REDUNDANCY` more equations than
-parameters and a design with a condition number below `MAX_CONDITION`.
+Choosing the model by the data, and the lean's degree: `robline.calibration.map_select`.
 """
 
 from __future__ import annotations
@@ -286,79 +279,5 @@ def fit(d: Readings, model: str, lever: bool = True, camera: str = "camera",
                     tuple(float(v) for v in c[b + 2 * w + g:k]))
 
 
-@dataclass(frozen=True)
-class Score:
-    """A candidate's leave-one-feature-out score: RMS of the held-out misses [m], the mean
-    squared miss and its standard error over the folds [m^2] (None: not scored, `why`)."""
-
-    model: str
-    parameters: int
-    rms: float | None
-    mse: float | None
-    se: float | None
-    why: str = ""
-
-
-def score(d: Readings, model: str, lever: bool = True, yaw: bool = False) -> Score:
-    """Leave one feature out, for one candidate (module docstring); every fold's map has
-    the origin of the whole set (so the folds differ only by the data left out)."""
-    coordinates = CANDIDATES[model][0]
-    if coordinates != "xy" and d.q is None:
-        return Score(model, parameters(model, lever, yaw=yaw), None, None, None,
-                     "no joints given with the readings")
-    nz, nl = tilt_degree(d, coordinates), lean_degree(d, coordinates)
-    k = parameters(model, lever, nz, yaw, nl)
-    origin = np.mean(d.coords(coordinates), axis=0)
-    raised = set(d.raised())
-    names = [f for f in dict.fromkeys(d.feature) if f not in raised]
-    if len(names) < 3:
-        return Score(model, k, None, None, None, f"{len(names)} features: at least 3 needed")
-    fold_mse, all_sq = [], []
-    for f in names:
-        out = np.array([g == f for g in d.feature])
-        if 2 * int((~out).sum()) < k + REDUNDANCY:
-            return Score(model, k, None, None, None,
-                         f"too few readings without {f!r} for {k} parameters")
-        try:
-            lm = fit(d.subset(~out), model, lever, origin=origin, tilt=nz, yaw=yaw, lean=nl)
-        except LocalMapError as exc:
-            return Score(model, k, None, None, None, str(exc))
-        sq = misses(lm, d.subset(out), "camera") ** 2
-        fold_mse.append(float(np.mean(sq)))
-        all_sq.extend(sq)
-    mse = float(np.mean(all_sq))
-    se = float(np.std(fold_mse) / math.sqrt(len(fold_mse)))
-    return Score(model, k, math.sqrt(mse), mse, se)
-
-
-@dataclass(frozen=True)
-class Selection:
-    """The chosen map (fitted on every reading given), its score and every candidate's."""
-
-    map: LocalMap
-    chosen: Score
-    scores: list[Score]
-
-
-def select(d: Readings, candidates: Sequence[str] | None = None, lever: bool = True,
-           camera: str = "camera", yaw: bool = False) -> Selection:
-    """Score the candidates, pick by the one-standard-error rule, fit the pick on all
-    (`yaw`: with the camera's yaw, `fit`)."""
-    names = list(CANDIDATES) if candidates is None else list(candidates)
-    for n in names:
-        if n not in CANDIDATES:
-            raise LocalMapError(f"unknown local map model {n!r}; models: {', '.join(CANDIDATES)}")
-    scores = [score(d, n, lever, yaw) for n in names]
-    ok = [s for s in scores if s.mse is not None]
-    if not ok:
-        why = "; ".join(f"{s.model}: {s.why}" for s in scores)
-        raise LocalMapError(f"no local map model can be scored from {len(d)} readings of "
-                            f"{len(set(d.feature))} features ({why})")
-    best = min(ok, key=lambda s: s.mse or 0.0)
-    bar = (best.mse or 0.0) + (best.se or 0.0)
-    chosen = min((s for s in ok if (s.mse or 0.0) <= bar), key=lambda s: s.parameters)
-    return Selection(fit(d, chosen.model, lever, camera, yaw=yaw), chosen, scores)
-
-
-__all__ = ["CANDIDATES", "RAISED", "Readings", "Score", "Selection", "fit", "lean_degree",
-           "misses", "parameters", "plane_of", "residuals", "score", "select", "tilt_degree"]
+__all__ = ["CANDIDATES", "GN_ITERATIONS", "MAX_CONDITION", "RAISED", "REDUNDANCY", "Readings",
+           "fit", "lean_degree", "misses", "parameters", "plane_of", "residuals", "tilt_degree"]

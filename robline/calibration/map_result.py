@@ -21,7 +21,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from robline.calibration.gates import TO_DEG, TO_MM, check_gates
-from robline.calibration.local_fit import Readings, misses, residuals, select
+from robline.calibration.local_fit import Readings, misses, residuals
+from robline.calibration.map_select import select
 from robline.plan.local_map import LocalMap, LocalMapError
 from robline.calibration.options import Gates
 from robline.calibration.stage import CalibrationError, Correction
@@ -95,7 +96,9 @@ def map_correction(s: MapSetup, readings: list[dict[str, Any]], motion_time: flo
     residual = _stats(e_held)["rms"] if held.any() else float(sel.chosen.rms or 0.0)
     s_map = d.coords(lm.coordinates)
     tilt = _slope(lm.tilt_degree, lm.tilt(s_map), height=lm.height, raised=d.raised())
-    lean = _slope(lm.lean_degree, lm.lean(s_map), lever=lm.lever, features=d.defocused())
+    lean = _slope(lm.lean_degree, lm.lean(s_map), lever=lm.lever, features=d.defocused(),
+                  scores=[{"degree": n, "loo_rms": sc.rms, "loo_se": sc.se, "why": sc.why}
+                          for n, sc in sel.lean])
     delta = lm.delta(d.coords(lm.coordinates))
     change = (float(np.max(np.hypot(delta[:, 0], delta[:, 1]))), float(np.max(np.abs(delta[:, 2]))))
     std = _repeat_std(s, d, readings, lm)

@@ -44,7 +44,8 @@ from typing import Any
 
 import numpy as np
 
-from robline.calibration.local_fit import CANDIDATES, RAISED, Readings, plane_of, score
+from robline.calibration.local_fit import CANDIDATES, RAISED, Readings, plane_of
+from robline.calibration.map_select import score
 from robline.calibration.map_result import DEFAULT_GATES, map_correction
 from robline.calibration.map_looks import Look, checked, ik, offset_at, offset_look, route
 from robline.calibration.moves import APPROACH, SPEED_SCALE, Mover

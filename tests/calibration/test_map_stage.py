@@ -32,8 +32,10 @@ def test_a_mapped_region_puts_the_camera_on_held_out_features(tmp_path, region) 
     assert c.data["model"] == "joint_harmonic"  # the data choose the SCARA's own form
     tilt = c.data["tilt"]
     assert (tilt["raised"], tilt["degree"]) == (posts, 1) if posts else tilt == {}
-    lean = c.data["lean"]  # from the defocused looks at the board's own dots
-    assert lean["degree"] == 1 and lean["lever"] == pytest.approx(0.150, abs=2e-3)
+    lean = c.data["lean"]  # from the defocused looks at the board's own dots: the virtual
+    # cell's flange leans alike over a board within the noise, so the data keep it constant
+    assert lean["degree"] == 0 and lean["lever"] == pytest.approx(0.150, abs=2e-3)
+    assert [sc["degree"] for sc in lean["scores"] if sc["loo_rms"] is not None] == [0, 1]
     assert sorted(lean["features"]) == sorted(f for f in c.data["features"] if f not in posts)
     assert c.data["residual"] < 0.02 * MM  # the held-out RMS: about the repeatability
     rev = apply_correction(rig.db, c)
@@ -51,7 +53,8 @@ def test_a_mapped_region_puts_the_camera_on_held_out_features(tmp_path, region) 
     assert len(c.data["tcf"]["camera"]) == 3 and "camera yaw" in c.reason
     report = "\n".join(map_report(c.data))  # what `robline calibrate` prints of it
     assert "yaw" in report and "from the looks at offsets" in report
-    assert "lean (affine, from defocused looks at 8 features)" in report
+    assert "lean (constant, from defocused looks at 8 features)" in report
+    assert "its degree chosen by leave-one-out over the defocused looks (constant" in report
     assert np.abs(on[:, 2]).max() < THETA_TOL < np.abs(off[:, 2]).mean()
 
 

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from robline.calibration.local_fit import (CANDIDATES, Readings, fit, lean_degree, misses,
-                                           parameters, score, select, tilt_degree)
+                                           parameters, tilt_degree)
+from robline.calibration.map_select import lean_scores, score, select
 from robline.plan.local_map import LocalMap, LocalMapError, as_map, xy_terms
 from robline.plan.map_use import compensate, compensate_q, lever_of, perturb, predict, unperturb
 from robline.geometry import se3
@@ -146,6 +147,28 @@ def test_a_lean_is_recovered_exactly_from_defocused_looks(lean: int) -> None:
     assert misses(flat, d.subset(deep), "camera") == pytest.approx(expect, rel=1e-6)
     assert as_map(got.to_json()) == got
 
+
+LEAN_NOISE = 2e-6  #: the camera's reading noise in the lean-degree test [m]
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_the_leans_degree_is_chosen_by_the_data(seed: int) -> None:
+    """map_select: a constant lean is kept constant within the noise (an affine one from 8
+    dots would only add noise at a held part's lever), an affine lean is seen as affine."""
+    feats = FEATURES | dict(list(POSTS.items())[:2])
+    for lean in (0, 1):
+        rng = np.random.default_rng(seed)
+        truth = true_map("joint_harmonic", rng, True, size=1e-3, tilt=0, lean=lean)
+        d = readings(truth, rng, noise=LEAN_NOISE, repeats=2, features=feats, depth=8 * MM)
+        sel = select(d, ["joint_harmonic"])
+        assert sel.map.lean_degree == lean, sel.lean
+        assert [(n, s.model) for n, s in sel.lean] == [(0, "lean constant"), (1, "lean affine")]
+        assert [n for n, _ in lean_scores(d, "joint_harmonic")] == [0, 1]
+    # defocused looks at two dots: no choice, a constant lean
+    two = {k: v for k, v in feats.items() if k not in ("f2", "f3", "f4", "f5", "f6", "f7")}
+    d = readings(true_map("joint_harmonic", rng, True, size=1e-3, tilt=0, lean=0), rng,
+                 features=two, repeats=2, depth=8 * MM)
+    assert lean_degree(d, "harmonic") == 0 and lean_scores(d, "joint_harmonic") == []
 
 def test_the_lean_applies_at_the_lever_of_the_point_that_lands() -> None:
     """A point nearer the flange than the camera's TCF (the vacuum's, 130 mm; a 4 mm chip's
