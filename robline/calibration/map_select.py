@@ -9,7 +9,8 @@ one-standard-error rule: a richer model must beat a simpler one by more than the
 of the estimate). A candidate is not scored unless every fold keeps `REDUNDANCY` more
 equations than parameters and a design with a condition number below `MAX_CONDITION`.
 Raised features are never held out (each determines the tilt where it stands; the
-candidates are scored on the board's own features).
+candidates are scored on the board's own features), and every candidate is scored with the
+richest tilt and lean the readings determine (`local_fit.tilt_degree`, `lean_degree`).
 
 The lean (`lean_scores`): defocused looks at three or more features that span the region
 determine an affine lean (`local_fit.lean_degree`), but an affine lean from a few dots is

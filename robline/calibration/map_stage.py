@@ -28,7 +28,9 @@ the correction); a feature with no reachable yaw, too few features, or a set tha
 can be fitted to is refused before any motion, and every move is collision-checked first.
 
 The camera takes the dot nearest where it is expected, within `search` of it (v, [m] in its
-vision frame; another dot in view, a part's fiducial, does not count); `map_result` fits the candidate
+vision frame; another dot in view, a part's fiducial, does not count); a look whose dot is
+cut by the image's border (the robot that far off: 6 mm on one cell in 400) is moved over
+the dot's rough centre and taken again (the reading's `shift`); `map_result` fits the candidate
 models to the features not held out (`holdout`), picks one by leave-one-feature-out, scores
 it on the held-out features, gates it and returns the correction: no frame moves; the
 region's model (JSON, `LocalMap.to_json` plus the branch, the flange domain mapped and the
@@ -56,7 +58,8 @@ from robline.geometry import se3
 from robline.geometry.units import UnitError, to_si
 from robline.plan.targets import in_footprint, lift, tcf_on_target
 from robline.robot.ik import Configuration
-from robline.sensors.camera import CameraError, CameraModel, find_dot_nearest
+from robline.sensors.camera import (CameraError, CameraModel, DotAtBorderError,
+                                    DotMeasurement, find_dot_nearest)
 
 STAGE = "local_map"
 OPTIONS = ("region", "features", "camera", "turns", "repeats", "offset", "defocus", "holdout",
@@ -278,6 +281,19 @@ def _check_design(s: MapSetup, robot: Any) -> None:
                                f"of {s.region!r} cannot determine any model ({why})")
 
 
+def _dot(camera: Any, s: MapSetup, offset: tuple[float, float]) -> DotMeasurement:
+    """The dot nearest where a look wants it (`offset` [m] in the vision frame); one
+    farther than the search radius is not it (CameraError; DotAtBorderError: cut by the
+    image's border, with its rough centre)."""
+    want = s.model.vision_to_pixel(*offset)
+    m = find_dot_nearest(camera.capture(), want)
+    off = math.hypot(m.x_px - want[0], m.y_px - want[1])
+    if off > s.search_px:
+        raise CameraError(f"the nearest dot is {off:.0f} px from where it was expected, "
+                          f"beyond the search radius of {s.search_px} px")
+    return m
+
+
 class LocalMapStage(CalibrationStage):
     """The local map stage (module docstring)."""
 
@@ -319,23 +335,37 @@ class LocalMapStage(CalibrationStage):
                 mover.go(v, f"a lift on the way to {what}")
             mover.go(q_look, what)
             q_prev, T_prev = q_look, T_look
-            want = s.model.vision_to_pixel(*offset)
-            try:  # the dot nearest where it is wanted; one farther than `search` is not it
-                m = find_dot_nearest(camera.capture(), want)
-                off = math.hypot(m.x_px - want[0], m.y_px - want[1])
-                if off > s.search_px:
-                    raise CameraError(f"the nearest dot is {off:.0f} px from where it was "
-                                      f"expected, beyond the search radius of {s.search_px} px")
-            except CameraError as exc:
+            shift = (0.0, 0.0)  # [m] how far a look was moved to bring a cut dot into view
+            try:
+                try:
+                    m = _dot(camera, s, offset)
+                except DotAtBorderError as exc:  # the robot that far off: over the dot, again
+                    rough = s.model.pixel_to_vision(*exc.centre_px)
+                    if math.hypot(rough[0] - offset[0], rough[1] - offset[1]) > \
+                            s.search_px * s.model.pixel_size_xy[0]:
+                        raise  # not the dot wanted
+                    shift, offset = (float(rough[0]), float(rough[1])), (0.0, 0.0)
+                    T_look = T_look @ se3.trans(shift[0], shift[1], 0.0)
+                    q_look = ik(robot, T_look, s.camera, q_look, s.configuration,
+                                f"{what}, moved over the dot cut by the image's border")[0]
+                    for v in route(context, q_prev, T_prev, k, q_look, T_look, s.camera,
+                                   s.configuration, s.speed):
+                        mover.go(v, f"a lift on the way to {what}")
+                    mover.go(q_look, f"{what}, moved over the dot cut by the image's border")
+                    q_prev, T_prev = q_look, T_look
+                    m = _dot(camera, s, offset)
+            except RoblineError as exc:
                 mover.go(s.q_retract, "the retract")
                 raise CalibrationError(f"{STAGE}: feature {k.feature!r} (yaw "
                                        f"{math.degrees(k.turn):g} deg, sweep {k.repeat + 1}): "
                                        f"{exc}; nothing was changed") from None
             q = ctrl.joints()
             v = s.model.pixel_to_vision(m.x_px, m.y_px)
-            first.setdefault((k.feature, k.turn), (float(v[0]), float(v[1])))
+            # where the first sweep saw the dot, from the look as planned (re-centring's base)
+            first.setdefault((k.feature, k.turn), (float(v[0]) + shift[0], float(v[1]) + shift[1]))
             readings.append({"feature": k.feature, "turn": k.turn, "repeat": k.repeat, "q": q,
-                             "offset": offset, "depth": k.depth, "T_m_e": robot.robot.fk(q),
+                             "offset": offset, "shift": shift, "depth": k.depth,
+                             "T_m_e": robot.robot.fk(q),
                              "v": (float(v[0]), float(v[1]))})
         mover.go(s.q_retract, "the retract")
         return map_correction(s, readings, mover.motion_time, time.perf_counter() - t_start)

@@ -9,7 +9,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from robline.calibration.stage import CalibrationError, apply_correction, get_stage
+from robline.calibration.stage import CalibrationError, Correction, apply_correction, get_stage
 from robline.cli_calibrate import map_report
 from robline.sim.cell import VirtualCell
 
@@ -122,3 +122,20 @@ def test_moves_between_looks_that_would_collide_are_lifted(tmp_path) -> None:
         assert rig.robot.robot.fk(k.via[1])[2, 3] > rig.robot.robot.fk(k.q)[2, 3] + 0.015
     # without a collision check nothing is lifted
     assert not any(k.via for k in plan_map({"region": "p_region"}, context).looks)
+
+
+def test_a_dot_cut_by_the_images_border_is_looked_at_again(tmp_path) -> None:
+    """The robot far enough off at a feature that the first look cuts its dot by the image's
+    border (seed 352 of the Monte Carlo, at p2): the look is moved over the dot's rough
+    centre and taken again, and the later sweeps re-centre from there. Here the database
+    has the part board 6.5 mm from where it is (beyond the image's half-height of 6 mm)."""
+    rig = calibrated_rig(tmp_path, seed=3)
+    moved = rig.db.resolve("p_region", "p_ref")  # p_ref's parent
+    moved[0, 3] += 6.5 * MM
+    apply_correction(rig.db, Correction("test", {"p_ref": moved}, "the board moved in the "
+                                        "database only"))
+    c = get_stage("local_map").run({"region": "p_region", "holdout": HOLDOUT["p_region"]},
+                                   rig.context())
+    shifts = [np.hypot(*rd["shift"]) for rd in c.data["readings"]]
+    assert max(shifts) > 0.3 * MM and sum(s > 0.0 for s in shifts) < len(shifts)
+    assert c.data["residual"] < 0.02 * MM  # the map absorbs the board's offset
