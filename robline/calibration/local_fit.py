@@ -279,5 +279,5 @@ def fit(d: Readings, model: str, lever: bool = True, camera: str = "camera",
                     tuple(float(v) for v in c[b + 2 * w + g:k]))
 
 
-__all__ = ["CANDIDATES", "GN_ITERATIONS", "MAX_CONDITION", "RAISED", "REDUNDANCY", "Readings",
-           "fit", "lean_degree", "misses", "parameters", "plane_of", "residuals", "tilt_degree"]
+__all__ = ["CANDIDATES", "RAISED", "REDUNDANCY", "Readings", "fit", "lean_degree", "misses",
+           "parameters", "plane_of", "residuals", "tilt_degree"]

@@ -281,6 +281,13 @@ def _check_design(s: MapSetup, robot: Any) -> None:
                                f"of {s.region!r} cannot determine any model ({why})")
 
 
+def _go(mover: Mover, via: tuple[np.ndarray, ...], q: np.ndarray, what: str) -> None:
+    """The lifts on the way (`map_looks.route`), then the look at `q`."""
+    for v in via:
+        mover.go(v, f"a lift on the way to {what}")
+    mover.go(q, what)
+
+
 def _dot(camera: Any, s: MapSetup, offset: tuple[float, float]) -> DotMeasurement:
     """The dot nearest where a look wants it (`offset` [m] in the vision frame); one
     farther than the search radius is not it (CameraError; DotAtBorderError: cut by the
@@ -331,9 +338,7 @@ class LocalMapStage(CalibrationStage):
                     mover.go(s.q_retract, "the retract")
                     raise CalibrationError(f"{STAGE}: {what} (re-centred on the dot): {exc}; "
                                            "nothing was changed") from None
-            for v in via:
-                mover.go(v, f"a lift on the way to {what}")
-            mover.go(q_look, what)
+            _go(mover, via, q_look, what)
             q_prev, T_prev = q_look, T_look
             shift = (0.0, 0.0)  # [m] how far a look was moved to bring a cut dot into view
             try:
@@ -348,10 +353,9 @@ class LocalMapStage(CalibrationStage):
                     T_look = T_look @ se3.trans(shift[0], shift[1], 0.0)
                     q_look = ik(robot, T_look, s.camera, q_look, s.configuration,
                                 f"{what}, moved over the dot cut by the image's border")[0]
-                    for v in route(context, q_prev, T_prev, k, q_look, T_look, s.camera,
-                                   s.configuration, s.speed):
-                        mover.go(v, f"a lift on the way to {what}")
-                    mover.go(q_look, f"{what}, moved over the dot cut by the image's border")
+                    _go(mover, route(context, q_prev, T_prev, k, q_look, T_look, s.camera,
+                                     s.configuration, s.speed), q_look,
+                        f"{what}, moved over the dot cut by the image's border")
                     q_prev, T_prev = q_look, T_look
                     m = _dot(camera, s, offset)
             except RoblineError as exc:
