@@ -145,11 +145,12 @@ class LocalMapResult(StageResult):
     parameters: int
     scores: list[ModelScore]
     lever: bool
-    #: the region whose map fitted the camera's lever this map shares (None: its own)
-    lever_from: str | None
+    #: the region whose map fitted the camera's lever this map shares (None: its own, or a
+    #: record from before the lever was shared)
+    lever_from: str | None = None
     #: this region's board's turn relative to `lever_from`'s [rad] (minus its map's constant
     #: of dtheta; None: the lever not shared)
-    turn: float | None
+    turn: float | None = None
     tcf: dict[str, list[float]]
     chosen: ChosenModel
     fit: MissStats | None

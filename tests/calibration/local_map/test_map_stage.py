@@ -63,6 +63,14 @@ def test_a_mapped_region_puts_the_camera_on_held_out_features(tmp_path, region) 
     assert "lean (constant, from defocused looks at 8 features)" in report
     assert "its degree chosen by leave-one-out over the defocused looks (constant" in report
     assert np.abs(on[:, 2]).max() < THETA_TOL < np.abs(off[:, 2]).mean()
+    # the record as the revision stores it reads back, and one from before the lever and
+    # the camera's tilt were shared (no such keys) reads with them None
+    data = r.to_data()
+    assert LocalMapResult.from_data(data).to_data() == data
+    old = LocalMapResult.from_data(
+        {k: v for k, v in data.items() if k not in ("lever_from", "turn", "camera_tilt")}
+    )
+    assert (old.lever_from, old.turn, old.camera_tilt) == (None, None, None)
 
 
 def test_refusals_before_motion(tmp_path) -> None:
