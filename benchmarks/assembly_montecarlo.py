@@ -2,9 +2,18 @@
 
     .venv/bin/python benchmarks/assembly_montecarlo.py [--seeds 200] [--first-seed 0]
         [--jobs 2] [--quick] [--ways off on oracle] [--oracle-without-noise] [--json out.json]
+        [--task TASK [--uncalibrated TASK]] [--cell CELL_FILE] [--sim CELL_FILE]
 
-Each seed s is one virtual cell of `cells/scara_assembly.yaml` drawn by its `simulation:`
-section as shipped (robot kinematic errors, tool TCF errors, part deliveries up to 2 mm and
+Any cell and task: `--task` is the calibrated task (way "on"; default
+`tasks/assembly.yaml`), `--uncalibrated` the task "off" and the oracle run (default: with
+`--task`, that task without its `calibrate` steps; else `tasks/assembly_uncalibrated.yaml`),
+`--cell` a cell file to run them on instead of the one they name (`--sim`: another virtual
+cell of the same cell). For example the UR5:
+
+    .venv/bin/python benchmarks/assembly_montecarlo.py --task tasks/ur5_assembly.yaml
+
+Each seed s is one virtual cell of the task's cell (by default `cells/scara_assembly.yaml`)
+drawn by its `simulation:` section as shipped (robot kinematic errors, tool TCF errors, part deliveries up to 2 mm and
 5°, repeatability 0.025 mm): `VirtualCell.from_file(cell file, seed=s)`, exactly as
 `robline run --seed s` draws it (the database records that file as its virtual cell). Every
 way runs on the same seeds, so the comparison is paired: the same truth (robot, tools,
@@ -62,7 +71,7 @@ import time
 import traceback
 from collections import Counter
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from multiprocessing import Pool
 from pathlib import Path
 
@@ -134,11 +143,26 @@ _SCRIPTS: dict[str, TaskScript] = {}
 _CELLS: dict[str, CellFile] = {}
 
 
+#: the ways whose task is run without its calibrate steps (`--task` without
+#: `--uncalibrated`), and a cell file to run every task on instead of its own (`--cell`);
+#: set by `main` before the workers fork
+UNCALIBRATED: set[str] = set()
+CELL: str | None = None
+
+
 def _script(way: str) -> TaskScript:
     path = str(TASKS[way])
-    if path not in _SCRIPTS:
-        _SCRIPTS[path] = parse_task(path)
-    return _SCRIPTS[path]
+    key = f"{path}|{way in UNCALIBRATED}|{CELL}"
+    if key not in _SCRIPTS:
+        script = parse_task(path)
+        if way in UNCALIBRATED:
+            script = replace(
+                script, steps=tuple(s for s in script.steps if not isinstance(s, Calibrate))
+            )
+        if CELL is not None:
+            script = replace(script, cell=CELL, db=None)
+        _SCRIPTS[key] = script
+    return _SCRIPTS[key]
 
 
 def _cell_file(script: TaskScript) -> CellFile:
@@ -462,6 +486,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="a check of the oracle: its cells' repeatability noise set to 0 "
         "(every oracle error should then be ~0)",
     )
+    ap.add_argument(
+        "--task", help="the calibrated task (way on; default tasks/assembly.yaml)", metavar="TASK"
+    )
+    ap.add_argument(
+        "--uncalibrated",
+        metavar="TASK",
+        help="the task of ways off and oracle (default: --task without its calibrate steps)",
+    )
+    ap.add_argument(
+        "--cell",
+        metavar="CELL_FILE",
+        help="run the tasks on this cell file instead of the one they name",
+    )
     ap.add_argument("--json", help="write every run's record here")
     ap.add_argument(
         "--sim",
@@ -470,6 +507,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         "simulation section) instead of the task's own",
     )
     args = ap.parse_args(argv)
+    global CELL
+    if args.task is not None:
+        TASKS["on"] = Path(args.task).resolve()
+        off = args.uncalibrated or args.task
+        TASKS["off"] = TASKS["oracle"] = Path(off).resolve()
+        if args.uncalibrated is None:
+            UNCALIBRATED.update(("off", "oracle"))
+    elif args.uncalibrated is not None:
+        ap.error("--uncalibrated goes with --task")
+    if args.cell is not None:
+        CELL = str(Path(args.cell).resolve())
+        checked_cell(CELL)  # a bad file is refused before any run
     if args.quick:
         args.seeds = QUICK_SEEDS
     if args.seeds < 1 or args.first_seed < 0 or args.jobs < 1:
@@ -490,6 +539,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             note = "  (planned with the true cell: benchmarks/assembly_oracle.py)"
             if args.oracle_without_noise:
                 note += "; REPEATABILITY NOISE OFF (--oracle-without-noise)"
+        if way in UNCALIBRATED:
+            note = "  (without its calibrate steps)" + note
         say(f"  {way:6} {os.path.relpath(TASKS[way], ROOT)}{note}")
     say(
         f"{len(seeds)} seeds ({seeds[0]}..{seeds[-1]}) x {len(ways)} way(s) = "

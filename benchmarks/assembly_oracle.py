@@ -15,13 +15,16 @@ oracle plans with, and how it gets it into robline's own planner:
   true flange pose: `fk(q) == TrueRobot.fk(q)`; the planner and the controller keep
   talking about the same commanded joints and limits. The job's `CellRobot` gets this
   model (FK, collision world, line checks) and the solver below.
-- **IK**: robline's solvers cannot serve. The analytic SCARA solver assumes ideal
-  geometry, and the numeric one insists on the full 6-D pose, while the true SCARA, its
-  axes tilted by a few 0.01°, reaches no pose with its tool exactly vertical: it refuses
-  every target. A 4-axis robot controls a point and a yaw; `TrueKinematicsIK` solves
-  for exactly that (Newton on the 4x4 system: the point's position and the yaw about the
-  goal's Z; seeded by the nominal analytic solution, which also names the arm's branch)
-  and leaves the tilt to the robot. Which point: the tool's TCF, except while a step
+- **IK**: robline's solvers cannot serve. The analytic solvers assume ideal geometry,
+  and the numeric one insists on the full 6-D pose, while the true SCARA, its axes tilted
+  by a few 0.01°, reaches no pose with its tool exactly vertical: it refuses every
+  target. A 4-axis robot controls a point and a yaw; `TrueKinematicsIK` solves for
+  exactly that (Newton on the 4x4 system: the point's position and the yaw about the
+  goal's Z) and leaves the tilt to the robot. A six- or seven-axis arm reaches the full
+  pose: Newton on the point's position and the rotation's log (6 rows; the least-norm
+  step for a redundant arm). Either is seeded by the nominal solver's solution
+  (`make_solver(nominal)`: analytic for the SCARA and the UR5, numeric for the Panda),
+  which also names the arm's branch. Which point: the tool's TCF, except while a step
   places a held part: then the held part's own frame (`OraclePlanner`). The tilt of the
   quill differs by about 2 mrad between the two boards, so a part 20 mm tall whose cup
   is put on the target would land 0.04 mm off, as much as the cylinder's tolerance:
@@ -120,8 +123,9 @@ def _vertical(T: np.ndarray) -> np.ndarray:
 
 
 class TrueKinematicsIK(IKSolver):
-    """IK of the true SCARA (`true_robot_model`) for what a 4-axis robot controls: the
-    position of a control frame's origin and its yaw about the goal's Z.
+    """IK of the true robot (`true_robot_model`) for what it controls: a 4-axis robot the
+    position of a control frame's origin and its yaw about the goal's Z, an arm of six
+    axes or more the control frame's whole pose.
 
     The control frame (in the flange frame e) is the one `aim` set, else the TCF passed
     to `solve_tcf`, else (`solve`, the flange poses of a straight line) the bound tool's
@@ -133,7 +137,8 @@ class TrueKinematicsIK(IKSolver):
 
     def __init__(self, robot: RobotModel, nominal: RobotModel, T_e_tcf: np.ndarray) -> None:
         super().__init__(robot)
-        self.seeder = make_solver(nominal, "scara")
+        self.seeder = make_solver(nominal)
+        self.full = robot.model.nv >= 6  #: the whole pose (else the point and the yaw)
         self.T_e_tcf = np.array(T_e_tcf, dtype=float)
         self._aim: np.ndarray | None = None
         self._data = robot.model.createData()
@@ -171,14 +176,15 @@ class TrueKinematicsIK(IKSolver):
         seed: np.ndarray | None,
         configuration: Configuration | None,
     ) -> IKSolution:
-        first = self.seeder.solve(_vertical(T_m_e), seed, configuration)
+        first = self.seeder.solve(T_m_e if self.full else _vertical(T_m_e), seed, configuration)
         goal = T_m_e @ T_e_c
         p_goal, R_goal = goal[:3, 3], goal[:3, :3]
         z_goal = R_goal[:, 2]
         model, data, fid = self.robot.model, self._data, self._fid
         q = first.q.copy()
-        r = np.empty(4)  # the point's position error [m], the yaw error [rad]
-        A = np.empty((4, model.nv))  # their Jacobian
+        rows = 6 if self.full else 4
+        r = np.empty(rows)  # the point's position error [m], the rotation's (or yaw's) [rad]
+        A = np.empty((rows, model.nv))  # their Jacobian
         pos = yaw = math.inf
         its = 0  # iterations run
         for _ in range(MAX_ITERATIONS):
@@ -186,9 +192,14 @@ class TrueKinematicsIK(IKSolver):
             pin.computeJointJacobians(model, data, q)
             T = pin.updateFramePlacement(model, data, fid).homogeneous @ T_e_c
             r[:3] = T[:3, 3] - p_goal
-            M = R_goal.T @ T[:3, :3]
-            r[3] = math.atan2(M[1, 0], M[0, 0])
-            pos, yaw = math.sqrt(r[0] ** 2 + r[1] ** 2 + r[2] ** 2), abs(r[3])
+            if self.full:  # the rotation error in the base frame: log(R R_goal^T)
+                r[3:] = pin.log3(T[:3, :3] @ R_goal.T)
+                yaw = float(np.linalg.norm(r[3:]))
+            else:
+                M = R_goal.T @ T[:3, :3]
+                r[3] = math.atan2(M[1, 0], M[0, 0])
+                yaw = abs(r[3])
+            pos = math.sqrt(r[0] ** 2 + r[1] ** 2 + r[2] ** 2)
             if pos <= CONVERGED and yaw <= CONVERGED:
                 break
             J = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
@@ -196,8 +207,12 @@ class TrueKinematicsIK(IKSolver):
             Jw = J[3:]
             # the control point's velocity v_e + w x d = v_e - [d]x w; the yaw rate z_goal . w
             A[:3] = J[:3] - np.array(((0.0, -d2, d1), (d2, 0.0, -d0), (-d1, d0, 0.0))) @ Jw
-            A[3] = z_goal @ Jw
-            q = q - np.linalg.solve(A, r)
+            if self.full:
+                A[3:] = Jw
+                q = q - np.linalg.lstsq(A, r, rcond=None)[0]  # least-norm for a redundant arm
+            else:
+                A[3] = z_goal @ Jw
+                q = q - np.linalg.solve(A, r)
         if pos > ACCEPT_POSITION or yaw > ACCEPT_YAW:
             raise UnreachableError(
                 f"true robot {self.robot.name!r}: no convergence after {its} iterations "

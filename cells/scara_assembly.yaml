@@ -13,6 +13,8 @@ robot:
   controller: rapid                 # robline export writes RAPID by default (--format krl: KRL)
   base: {xyz: [0, 0, 0], rpy: [0, 0, 0]}
   repeatability: 0.025
+  pose_accuracy: 2.0                # [mm] stated absolute (ISO 9283 pose) accuracy, uncalibrated (the calibration gates scale with it)
+  home: {shoulder: 0, elbow: 90, quill: 0, wrist: 0}   # where it is parked: deg; the quill in mm
   joints:                           # revolute: deg, deg/s, deg/s^2, deg/s^3; the quill: mm, mm/s, ...
     shoulder: {position: [-150, 150], velocity: 200, acceleration: 800, jerk: 8000}
     elbow:    {position: [-145, 145], velocity: 250, acceleration: 1000, jerk: 10000}

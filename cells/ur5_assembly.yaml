@@ -13,6 +13,9 @@ robot:
   controller: urscript             # robline export writes URScript by default
   base: {xyz: [0, 0, 0], rpy: [0, 0, 0]}
   repeatability: 0.03
+  pose_accuracy: 4.0               # [mm] absolute (ISO 9283 pose) accuracy, uncalibrated (the calibration gates scale with it)
+  home: {shoulder_pan_joint: 0, shoulder_lift_joint: -90, elbow_joint: 90,   # where it is parked [deg]: tool down
+         wrist_1_joint: -90, wrist_2_joint: -90, wrist_3_joint: 0}
   joints:                          # position [deg], velocity [deg/s], acceleration [deg/s^2], jerk [deg/s^3]
     shoulder_pan_joint:  {position: [-360, 360], velocity: 120, acceleration: 400, jerk: 4000}
     shoulder_lift_joint: {position: [-360, 360], velocity: 120, acceleration: 400, jerk: 4000}
@@ -53,6 +56,16 @@ frames:
   p6:        {kind: feature, parent: p_ref, xyz: [115, 10, 0]}
   p7:        {kind: feature, parent: p_ref, xyz: [65, 125, 0]}
   p8:        {kind: feature, parent: p_ref, xyz: [115, 125, 0]}
+  # gauge posts 15 mm tall with a dot on top, for the local map's tilt term: the quill's
+  # axis leans by 1-3 mrad, so a part located by its top face (the cylinder is 20 mm
+  # tall) is seen 0.02-0.06 mm off unless the map knows how the error grows with height.
+  # Three posts spanning the parts: the tilt is fitted affine over the board.
+  p_post1:   {kind: fixture, parent: p_region, xyz: [20, 75, 19.5], shape: {cylinder: {radius: 4, height: 15}}}
+  p_post2:   {kind: fixture, parent: p_region, xyz: [180, 75, 19.5], shape: {cylinder: {radius: 4, height: 15}}}
+  p_post3:   {kind: fixture, parent: p_region, xyz: [100, 140, 19.5], shape: {cylinder: {radius: 4, height: 15}}}
+  p9:        {kind: feature, parent: p_ref, xyz: [10, 65, 15]}    # on p_post1
+  p10:       {kind: feature, parent: p_ref, xyz: [170, 65, 15]}   # on p_post2
+  p11:       {kind: feature, parent: p_ref, xyz: [90, 130, 15]}   # on p_post3
   a_region:  {kind: region, xyz: [350, 150, 0], size: [200, 150]}
   a_board:   {kind: fixture, parent: a_region, xyz: [100, 75, 10], shape: {box: [200, 150, 20]}}
   a_ref:     {kind: reference, parent: a_region, xyz: [10, 10, 20]}
@@ -66,6 +79,20 @@ frames:
   a6:        {kind: feature, parent: a_ref, xyz: [115, 10, 0]}
   a7:        {kind: feature, parent: a_ref, xyz: [65, 125, 0]}
   a8:        {kind: feature, parent: a_ref, xyz: [115, 125, 0]}
+  # fiducials: two dots on each part's top face along its X axis, for the rigid-body
+  # location of the part as delivered (rigid_body, mode 2d); they move with the part
+  chip1_f1: {kind: feature, parent: chip1, xyz: [-7, 0, 4]}
+  chip1_f2: {kind: feature, parent: chip1, xyz: [7, 0, 4]}
+  chip2_f1: {kind: feature, parent: chip2, xyz: [-9, 0, 4]}
+  chip2_f2: {kind: feature, parent: chip2, xyz: [9, 0, 4]}
+  cylinder3_f1: {kind: feature, parent: cylinder3, xyz: [-4, 0, 20]}
+  cylinder3_f2: {kind: feature, parent: cylinder3, xyz: [4, 0, 20]}
+  block4_f1: {kind: feature, parent: block4, xyz: [-5, 0, 15]}
+  block4_f2: {kind: feature, parent: block4, xyz: [5, 0, 15]}
+  block5_f1: {kind: feature, parent: block5, xyz: [-4, 0, 15]}
+  block5_f2: {kind: feature, parent: block5, xyz: [4, 0, 15]}
+  block6_f1: {kind: feature, parent: block6, xyz: [-3.5, 0, 15]}
+  block6_f2: {kind: feature, parent: block6, xyz: [3.5, 0, 15]}
   # holes and pockets on the assembly board, each with the paper's tolerance
   hole1: {kind: target, parent: a_ref, xyz: [40, 40, 0], part: chip1, tolerance: {position: 0.127, orientation: 0.2}}
   hole2: {kind: target, parent: a_ref, xyz: [40, 80, 0], rpy: [0, 0, 90], part: chip2, tolerance: {position: 0.127, orientation: 0.2}}

@@ -1,27 +1,44 @@
 # yaml-language-server: $schema=../robline/schemas/task.schema.json
 #
-# The paper's six-part assembly (Red & Wang 1997, Fig. 12) on the UR5 cell:
-# pick each part from the part board and place it in its hole on the assembly
-# board. Check it with `robline check tasks/ur5_assembly.yaml`, run it with
-# `robline run tasks/ur5_assembly.yaml`.
+# The paper's six-part assembly (Red & Wang 1997, Fig. 12) on the UR5 cell, with its
+# calibration first: the tools' Z by touch-off and focus, the camera and vacuum TCFs, the
+# local maps of the robot's inaccuracy in both regions (the part board's with its gauge
+# posts, for the quill's tilt), then each part located by its two fiducials as
+# delivered; then pick each part and place it in its hole, every target pre-corrected by
+# its region's map. `- calibrate: auto` derives the same sequence from the steps below.
+# The same job uncalibrated: tasks/ur5_assembly_uncalibrated.yaml.
+#   robline check tasks/ur5_assembly.yaml
+#   robline run tasks/ur5_assembly.yaml
 #
 # Units: a bare number is in mm (lengths), deg (angles), s (times), mm/s (line
 # speeds); a string may carry its unit: "0.5 in", "500 ms", "0.1 m/s".
 # Joint speeds are a percent of the cell's joint limits: "30%".
 task: ur5_assembly
-description: Six parts from the part board into their holes on the assembly board (UR5)
+description: Calibrate the tools, locate the parts, then the six-part assembly (UR5)
 cell: ../cells/ur5_assembly.yaml     # or  db: ../ur5.db  (an existing database); paths from this folder
 tool: vacuum                         # the default tool of every step
 speed: {joint: 50%, line: 50 mm/s}   # default speeds: joint moves (movej, home), straight lines (movel)
-home: {shoulder_pan_joint: 0, shoulder_lift_joint: -90, elbow_joint: 90,   # deg: tool down
-       wrist_1_joint: -90, wrist_2_joint: -90, wrist_3_joint: 0}
 
 steps:
-  - home                             # a joint move to `home`
+  - home
+  - calibrate: {stage: tcf_z, tool: vacuum, camera: camera}
+  - calibrate: {stage: camera_tcf, tool: camera}
+  - calibrate: {stage: tablet_tcf, tool: vacuum}
+  - home
+  # the robot's local inaccuracy in each region: the camera over the boards' mapping
+  # features from three yaws; every later target in a region is pre-corrected
+  - calibrate: {stage: local_map, region: p_region}
+  - calibrate: {stage: local_map, region: a_region}
+  - home
+  # each part as delivered (up to 2 mm and 5 deg off): its two fiducials, planar rigid
+  # body, measured through the part board's map
+  - calibrate: {stage: rigid_body, frame: chip1, mode: 2d}
+  - calibrate: {stage: rigid_body, frame: chip2, mode: 2d}
+  - calibrate: {stage: rigid_body, frame: cylinder3, mode: 2d}
+  - calibrate: {stage: rigid_body, frame: block4, mode: 2d}
+  - calibrate: {stage: rigid_body, frame: block5, mode: 2d}
+  - calibrate: {stage: rigid_body, frame: block6, mode: 2d}
 
-  # `pick: PART` expands into: joint move to `approach` (default 20 mm) above the
-  # part's grip target (its first target, here chip1_grip), straight line down,
-  # vacuum on, `dwell` (default 0.2 s), straight line up by `retract` (default 20 mm).
   - pick: chip1
   # `place` does the same at the target `at`, switching the vacuum off.
   - place: {part: chip1, at: hole1}
@@ -44,7 +61,3 @@ steps:
   - place: {part: block6, at: hole6, speed: 20 mm/s}   # tolerance 0.0508 mm
 
   - home
-
-  # Calibration stages come in later issues. A stage is run like this, and every
-  # later step uses the corrected database:
-  # - calibrate: {stage: camera_tcf, tool: camera, repeats: 10}

@@ -9,6 +9,11 @@ fiducials, located as delivered (`rigid_body`, 2-D, through its region's map). W
 true`, a stage whose output (a tool's TCF, a region's model, a part's frame) was last written by
 that same stage and by nothing since is left out: its inputs have not changed since its last
 accepted run.
+
+Nothing the task needs is left out without a word: a picked part with fewer than two
+fiducials, or a vacuum tool with no stylus or no tablet to calibrate its TCF on, is an error
+naming what is missing; `as_placed: [PART, ...]` takes the parts named where the database
+puts them (fixtured parts, located by hand).
 """
 
 from __future__ import annotations
@@ -43,9 +48,13 @@ def _last_stage(db: CellDatabase, frame: str) -> str | None:
 
 
 def derive(
-    script: st.TaskScript, db: CellDatabase, skip_unchanged: bool = False
+    script: st.TaskScript,
+    db: CellDatabase,
+    skip_unchanged: bool = False,
+    as_placed: tuple[str, ...] = (),
 ) -> list[tuple[str, dict[str, Any]]]:
-    """(stage, options) in the order to run them (module docstring)."""
+    """(stage, options) in the order to run them (module docstring); `as_placed`: parts
+    not to locate. CalibrationError naming what is missing for a stage the task needs."""
     tools = db.tools()
     used = {script.tool}
     picked: list[str] = []
@@ -76,18 +85,43 @@ def derive(
         probes = [
             n for n, t in tools.items() if t.kind == "probe" and t.params.get("mounted_on") == v
         ]
-        if probes and devices:
-            out.append(("tablet_tcf", {"tool": v}))
+        if not probes or not devices:
+            missing = "carries no stylus probe" if not probes else "has no tablet to use"
+            raise CalibrationError(
+                f"calibrate auto: the task uses the vacuum tool {v!r}, whose TCF x, y only "
+                f"tablet_tcf measures, and {v!r} {missing}"
+                + (
+                    " (a probe tool with `mounted_on: " + v + "`)"
+                    if not probes
+                    else " (a reference frame with `device: tablet`)"
+                )
+                + "; add it to the cell, or write the stages yourself"
+            )
+        out.append(("tablet_tcf", {"tool": v}))
     regions: list[str] = []
     for t in targets:
         r = _region_of(db, t)
         if r is not None and r not in regions:
             regions.append(r)
     out += [("local_map", {"region": r}) for r in regions]
+    unknown = [p for p in as_placed if p not in picked]
+    if unknown:
+        raise CalibrationError(
+            f"calibrate auto: as_placed names {unknown[0]!r}, which the task does not pick "
+            f"(it picks: {', '.join(dict.fromkeys(picked)) or 'nothing'})"
+        )
     for part in dict.fromkeys(picked):
+        if part in as_placed:
+            continue
         fids = [n for n, f in frames.items() if f.kind == "feature" and f.parent == part]
-        if len(fids) >= 2:
-            out.append(("rigid_body", {"frame": part, "mode": "2d"}))
+        if len(fids) < 2:
+            raise CalibrationError(
+                f"calibrate auto: part {part!r} cannot be located as delivered: rigid_body "
+                f"needs two fiducials on it (features with `parent: {part}`), it has "
+                f"{len(fids)}{' (' + ', '.join(fids) + ')' if fids else ''}; add them to the "
+                f"cell, or take it where the database puts it with `as_placed: [{part}]`"
+            )
+        out.append(("rigid_body", {"frame": part, "mode": "2d"}))
     if skip_unchanged:
 
         def output(stage: str, o: dict[str, Any]) -> str:
@@ -103,18 +137,24 @@ def expand(script: st.TaskScript, db: CellDatabase) -> st.TaskScript:
     steps: list[st.Step] = []
     for s in script.steps:
         if isinstance(s, st.Calibrate) and s.stage == "auto":
-            unknown = set(s.options) - {"skip_unchanged"}
+            unknown = set(s.options) - {"skip_unchanged", "as_placed"}
             if unknown:
                 raise PlanError(
                     f"calibrate auto: unknown option {sorted(unknown)[0]!r} (auto "
-                    "takes skip_unchanged)",
+                    "takes skip_unchanged, as_placed)",
                     s.mark,
                 )
             skip = s.options.get("skip_unchanged", False)
             if not isinstance(skip, bool):
                 raise PlanError("calibrate auto: skip_unchanged must be true or false", s.mark)
+            placed = s.options.get("as_placed", [])
+            if not isinstance(placed, list) or not all(isinstance(p, str) for p in placed):
+                raise PlanError(
+                    f"calibrate auto: as_placed must be a list of part names, found {placed!r}",
+                    s.mark,
+                )
             try:
-                derived = derive(script, db, skip)
+                derived = derive(script, db, skip, tuple(placed))
             except CalibrationError as exc:
                 raise PlanError(str(exc), s.mark) from exc
             steps += [dataclasses.replace(s, stage=stage, options=opts) for stage, opts in derived]

@@ -15,7 +15,7 @@ import numpy as np
 
 from robline.errors import CalibrationError, RoblineError
 from robline.geometry import se3
-from robline.plan.targets import lift
+from robline.plan.targets import lift, tcf_on_target
 from robline.trajectory.joint import plan_joint_move
 from robline.trajectory.line import plan_line_move
 
@@ -23,6 +23,12 @@ from robline.trajectory.line import plan_line_move
 SPEED_SCALE = 0.5
 #: height of the approach and retract above the first configuration [m]
 APPROACH = 20e-3
+#: a guarded move (touch-off) starts this far above the nominal surface and is planned this
+#: far below it [m], for the reference robot (both scale with the robot's accuracy,
+#: `robline.calibration.gates.RobotScale`); its speed [m/s]
+CLEARANCE = 5e-3
+OVERTRAVEL = 3e-3
+TOUCH_SPEED = 5e-3
 
 
 def solve(robot: Any, T_m_tcf: np.ndarray, tool: str, seed: np.ndarray, what: str) -> np.ndarray:
@@ -66,13 +72,14 @@ def lifted_route(
     lift_ik: Callable[[np.ndarray, np.ndarray, str], np.ndarray],
     scale: float,
     what: str,
+    lift_ik_to: Callable[[np.ndarray, np.ndarray, str], np.ndarray] | None = None,
 ) -> tuple[np.ndarray, ...]:
     """The joints to pass on the way from `q` (the tool at `T`) to `q_to` (`T_to`) [rad | m,
     m]: none if the direct move is clear (or `context.check_path` is None), else two
     configurations lifted by `APPROACH` above where it leaves and where it goes (a tool
     beside the one at work skims a tall part at its working height); `lift_ik(T, seed,
-    what)` solves a lifted pose. A route that still collides is a CalibrationError naming
-    it."""
+    what)` solves a lifted pose (`lift_ik_to` the one above `T_to`, when `q_to` holds
+    another tool at `T_to`). A route that still collides is a CalibrationError naming it."""
     check = context.check_path
     if check is None:
         return ()
@@ -82,7 +89,7 @@ def lifted_route(
     except RoblineError:
         up = (
             lift_ik(lift(T, APPROACH), q, f"the lift before {what}"),
-            lift_ik(lift(T_to, APPROACH), q_to, f"the lift above {what}"),
+            (lift_ik_to or lift_ik)(lift(T_to, APPROACH), q_to, f"the lift above {what}"),
         )
         check_chain(
             context,
@@ -124,6 +131,46 @@ class Mover:
         if result.stopped:
             raise CalibrationError(f"stopped during the move to {what}: nothing was changed")
         return self.controller.joints()
+
+
+#: how far above a frame `start_joints` puts the tool when a stage starts from a frame [m]
+START_HEIGHT = 50e-3
+
+
+def start_joints(robot: Any, name: str, tool: str | None, seed: np.ndarray) -> np.ndarray:
+    """The joints a stage run on its own starts from [rad | m]: `name` "home" is the cell's
+    `robot.home`; any other name is a frame of the cell, with `tool` (default: the cell's
+    first tool that is not a probe) pointing down at it `START_HEIGHT` above. A name that is
+    neither, or a start the arm cannot reach, is a CalibrationError."""
+    if name == "home":
+        if robot.home is None:
+            raise CalibrationError(
+                "--from home: the cell gives no `robot.home`; add one to the cell file, or "
+                "name a frame to start above (--from cal_dot)"
+            )
+        return np.asarray(robot.home, dtype=float).copy()
+    try:
+        T_m_frame = robot.T_m_frame(name)
+    except RoblineError as exc:
+        raise CalibrationError(f"--from {name}: {exc}") from exc
+    if tool is None:
+        tool = next((n for n, t in robot.tools.items() if t.kind != "probe"), None)
+        if tool is None:
+            raise CalibrationError(f"--from {name}: the cell has no tool to start with")
+    T = lift(tcf_on_target(T_m_frame), START_HEIGHT)
+    return solve(robot, T, tool, seed, f"--from {name}: {tool} {START_HEIGHT * 1e3:g} mm above it")
+
+
+def go_to_start(
+    robot: Any, controller: Any, q_start: np.ndarray, check_path: Any, what: str
+) -> float:
+    """Move from where `controller` is to `q_start` (a collision-checked joint move at
+    `SPEED_SCALE`; none if it is there already); the motion time [s]."""
+    if np.allclose(controller.joints(), q_start, rtol=0.0, atol=1e-9):
+        return 0.0
+    mover = Mover(robot, controller, SPEED_SCALE, check_path)
+    mover.go(q_start, what)
+    return mover.motion_time
 
 
 #: the golden angle [rad]: successive extras' image positions spread evenly over a disc
@@ -198,14 +245,20 @@ def angle_of(R: np.ndarray) -> float:
 
 __all__ = [
     "APPROACH",
+    "CLEARANCE",
     "GOLDEN_ANGLE",
+    "OVERTRAVEL",
     "SPEED_SCALE",
+    "START_HEIGHT",
+    "TOUCH_SPEED",
     "Mover",
     "angle_of",
     "check_chain",
     "check_turn",
     "extra_turns",
+    "go_to_start",
     "guarded_touch",
     "solve",
+    "start_joints",
     "turn_about",
 ]

@@ -118,6 +118,8 @@ def cell_to_dict(
     robot["flange"] = spec.robot.flange
     robot["base"] = ({"parent": base.parent} if base.parent != WORLD else {}) | _pose(base.T)
     robot["repeatability"] = _mm(spec.robot.repeatability)
+    if spec.robot.pose_accuracy is not None:
+        robot["pose_accuracy"] = _mm(spec.robot.pose_accuracy)
     if spec.robot.controller is not None:
         robot["controller"] = spec.robot.controller
     robot["joints"] = {j.name: _Flow(_joint(j)) for j in spec.robot.joints}
@@ -127,6 +129,14 @@ def cell_to_dict(
             n: (_mm(v) if types.get(n) == "prismatic" else _deg(v))
             for n, v in spec.robot.locked.items()
         }
+    if spec.robot.home:
+        kinds = {j.name: j.kind for j in spec.robot.joints}
+        robot["home"] = _Flow(
+            {
+                n: (_mm(v) if kinds[n] == "prismatic" else _deg(v))
+                for n, v in spec.robot.home.items()
+            }
+        )
     tools: dict[str, Any] = {}
     for name, tool in spec.tools.items():
         t: dict[str, Any] = {"kind": tool.kind}

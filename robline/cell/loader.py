@@ -74,6 +74,7 @@ DEVICES = ("tablet",)
 #: plausible ranges [SI] of fields whose magnitude betrays a wrong unit
 RANGES = {
     "repeatability": (1e-7, 5e-3),
+    "pose_accuracy": (1e-6, 0.05),
     "pixel_size": (1e-7, 1e-3),
     "cup_diameter": (1e-4, 0.3),
     "size": (1e-3, 20.0),
@@ -309,7 +310,16 @@ class _CellParser:
             mark,
             "robot",
             required=("flange", "joints", "repeatability"),
-            optional=("name", "model", "urdf", "base", "locked", "controller"),
+            optional=(
+                "name",
+                "model",
+                "urdf",
+                "base",
+                "locked",
+                "controller",
+                "home",
+                "pose_accuracy",
+            ),
         )
         model, urdf = f.string("model"), f.string("urdf")
         if (model is None) == (urdf is None):
@@ -360,6 +370,7 @@ class _CellParser:
                     )
                 dim = "length" if movable[jname] == "prismatic" else "angle"
                 locked[jname] = quantity(v, m, dim, f"robot.locked.{jname}")
+        home = self._home(f, joints, movable) if "home" in f else {}
         base = Fields(
             f.raw("base", MarkedMap()),
             f.mark("base"),
@@ -380,7 +391,47 @@ class _CellParser:
             urdf=urdf,
             locked=locked,
             controller=f.choice("controller", CONTROLLERS),
+            home=home,
+            pose_accuracy=(
+                f.quantity("pose_accuracy", "length", *RANGES["pose_accuracy"])
+                if "pose_accuracy" in f
+                else None
+            ),
         )
+
+    def _home(
+        self, f: Fields, joints: list[JointSpec], movable: dict[str, str]
+    ) -> dict[str, float]:
+        """`robot.home`: a value for every actuated joint (deg | mm), within its limits."""
+        entries = self._plain_entries(f.raw("home"), f.mark("home"), "robot.home")
+        by_name = {j.name: j for j in joints}
+        home: dict[str, float] = {}
+        for jname, v, m in entries:
+            at = f.raw("home").value_marks[jname]  # where the value stands
+            if jname not in by_name:
+                raise CellFileError(
+                    f"robot.home: {jname!r} is not an actuated joint"
+                    f"{suggest(jname, by_name)}; joints: {', '.join(by_name)}",
+                    m,
+                )
+            j = by_name[jname]
+            dim = "length" if movable[jname] == "prismatic" else "angle"
+            value = quantity(v, at, dim, f"robot.home.{jname}")
+            if j.lower is not None and j.upper is not None and not j.lower <= value <= j.upper:
+                unit, k = ("mm", 1e3) if dim == "length" else ("deg", 1 / DEG)
+                raise CellFileError(
+                    f"robot.home.{jname}: {value * k:g} {unit} is outside the joint's limits "
+                    f"[{j.lower * k:g}, {j.upper * k:g}] {unit}",
+                    at,
+                )
+            home[jname] = value
+        missing = [n for n in by_name if n not in home]
+        if missing:
+            raise CellFileError(
+                f"robot.home must give every actuated joint; missing: {', '.join(missing)}",
+                f.mark("home"),
+            )
+        return home
 
     def _plain_entries(
         self, value: Any, mark: SourceMark, what: str

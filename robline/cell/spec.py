@@ -63,7 +63,11 @@ class RobotSpec:
     (a path, relative to the cell file's folder) is set. `flange` names the
     model frame that is the paper's last joint frame e. `controller` names the language
     of the robot's controller ("urscript", "rapid", "krl"; None: not said), the default
-    of `robline export`.
+    of `robline export`. `home` is where the robot is parked (every actuated joint [rad |
+    m]; empty: not said), the start a calibration stage run on its own moves to first.
+    `pose_accuracy` is the robot's stated absolute accuracy [m] (how far an uncalibrated
+    robot's TCF may be from where its model puts it; None: not said), from which the
+    calibration gates' default limits are scaled (`robline.calibration.gates`).
     """
 
     name: str
@@ -74,6 +78,8 @@ class RobotSpec:
     urdf: str | None = None
     locked: dict[str, float] = field(default_factory=dict)  # joint -> fixed value [rad|m]
     controller: str | None = None
+    home: dict[str, float] = field(default_factory=dict)  # joint -> value [rad|m]
+    pose_accuracy: float | None = None  # [m]
 
 
 @dataclass(frozen=True)

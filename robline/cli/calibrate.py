@@ -29,6 +29,10 @@ examples:
   robline calibrate camera_tcf --db scara.db -o repeats=5 -o extra=0 --dry-run
   robline calibrate tablet_tcf --tool vacuum --db scara.db   the vacuum TCF on the tablet
   robline db history --db scara.db                           each run with its statistics
+  robline calibrate tcf_z --db ur5.db --from cal_dot          start with the camera above cal_dot
+
+A stage starts from the cell's robot.home (or --from NAME): the robot moves there first, on a
+collision-checked joint move, so a stage can run straight after `robline db init`.
 
 Options (-o KEY=VALUE, the same as a task's calibrate step; lengths mm, angles deg):
   camera_tcf: tool, dot, repeats (10), move (8 mm), angle (120), extra (45), spread,
@@ -72,6 +76,14 @@ def add_commands(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> No
         metavar="KEY=VALUE",
         help="a stage option (YAML value), e.g. -o repeats=5 -o 'max_std={xy: 0.01}'",
     )
+    p.add_argument(
+        "--from",
+        dest="start",
+        metavar="NAME",
+        help="where the stage starts: 'home' (the cell's robot.home, the default when the "
+        "cell has one) or a frame to start above (the tool 50 mm over it); the robot first "
+        "moves there, collision-checked",
+    )
     p.add_argument("--seed", type=int, help="seed of the virtual cell (default: the cell's)")
     add_sim_option(p)
     p.add_argument(
@@ -101,6 +113,7 @@ def parse_options(items: list[str], tool: str | None) -> dict[str, Any]:
 
 def _calibrate(args: argparse.Namespace) -> int:
     from robline.calibration.base import StageContext, apply_correction
+    from robline.calibration.moves import SPEED_SCALE, check_chain, go_to_start, start_joints
     from robline.calibration.registry import get_stage
     from robline.cell.db import CellDatabase
     from robline.errors import CalibrationError
@@ -124,13 +137,23 @@ def _calibrate(args: argparse.Namespace) -> int:
         cell = VirtualCell.from_file(sim, seed=args.seed)
         tools = [n for n, t in robot.tools.items() if t.kind != "probe"]
         check = stage_path_checker(CollisionWorld.from_cell(robot.robot, db, tools=tools))
-        stage.check(options, StageContext(db, robot, None, cell.joints(), check))
+        start = args.start or ("home" if robot.home is not None else None)
+        q0 = (
+            cell.joints() if start is None else start_joints(robot, start, args.tool, cell.joints())
+        )
+        if start is not None:  # the move there, checked before anything moves
+            check_chain(
+                StageContext(db, robot, None, cell.joints(), check), [(q0, start)], SPEED_SCALE
+            )
+        stage.check(options, StageContext(db, robot, None, q0, check))
         print(
             f"robline calibrate {args.stage}: database {args.db} (revision {db.head()}); "
             f"virtual cell seed {cell.seed} ({shown_path(sim.virtual_cell)})",
             flush=True,
         )
         try:
+            if start is not None:
+                go_to_start(robot, cell, q0, check, f"the start ({start})")
             correction = stage.run(options, StageContext(db, robot, cell, cell.joints(), check))
         except CalibrationError as exc:
             print(f"robline: {exc}", file=sys.stderr)

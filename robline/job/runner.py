@@ -425,10 +425,10 @@ class Job:
 
 
 def start_joints(job: Job) -> np.ndarray:
-    """Where the robot is assumed to start: the task's home, else the middle of the limits
-    (a home that is wrong is reported by the check, with its position)."""
-    robot = job.robot.robot
-    q = (robot.lower + robot.upper) / 2
+    """Where the robot is assumed to start: the task's home, else where the cell parks it
+    (`robot.home`, else the middle of the limits; a home that is wrong is reported by the
+    check, with its position)."""
+    q = job.robot.parked.copy()
     if job.script.home:
         try:
             return job.planner.initial_state(job.script, q).home

@@ -81,8 +81,9 @@ class Planner:
 
     # -- state ------------------------------------------------------------------------------
     def initial_state(self, script: st.TaskScript, q0: np.ndarray) -> PlanState:
-        """The state before the first step: joints `q0`, the task's tool, speeds and home."""
-        home = q0.copy()
+        """The state before the first step: joints `q0`, the task's tool, speeds and home (the
+        task's `home`, over the cell's `robot.home` if it has one, else over `q0`)."""
+        home = (q0 if self.cr.home is None else self.cr.home).copy()
         names, kinds = self.cr.robot.limits.names, self.cr.robot.limits.kinds
         for name, value in script.home.items():
             if name not in names:

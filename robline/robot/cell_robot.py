@@ -24,6 +24,16 @@ class CellRobot:
         self.robot: RobotModel = load_robot(spec.robot, spec.base_dir)
         self.solver: IKSolver = make_solver(self.robot, solver)
         self.tools = spec.tools
+        #: the cell's `robot.home` [rad | m] (None: the cell gives none)
+        self.home: np.ndarray | None = (
+            self.robot.parked(spec.robot.home) if spec.robot.home else None
+        )
+        #: where the robot is parked [rad | m]: `home`, else the middle of the limits
+        self.parked: np.ndarray = self.robot.parked(spec.robot.home)
+        #: the robot's repeatability [m] (the cell's `robot.repeatability`)
+        self.repeatability: float = spec.robot.repeatability
+        #: the robot's stated absolute accuracy [m] (None: not said)
+        self.pose_accuracy: float | None = spec.robot.pose_accuracy
 
     def T_e_tcf(self, tool: str) -> np.ndarray:
         """The tool's TCF in the flange frame e, as the database holds it now."""

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import logging
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -128,6 +128,14 @@ class RobotModel:
         excess = np.maximum(self.lower - q, q - self.upper)
         i = int(np.argmax(excess))
         return max(0.0, float(excess[i])), self.limits.names[i]
+
+    def parked(self, home: Mapping[str, float]) -> np.ndarray:
+        """Where the robot is parked [rad | m]: `home` (joint name -> value, a cell's
+        `robot.home`), else the middle of the limits."""
+        q = (self.lower + self.upper) / 2
+        for name, value in home.items():
+            q[self.limits.names.index(name)] = value
+        return q
 
     def within_limits(self, q: Sequence[float] | np.ndarray, tol: float = 1e-9) -> bool:
         """True if every joint of `q` lies within its limits (+ `tol`)."""

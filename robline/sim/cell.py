@@ -87,7 +87,8 @@ class VirtualCell(Controller):
     from a cell file). `seed` None: the section's, else 0.
 
     `truth` None: drawn from `spec` by `simulation` with the seed (given: the seed drives
-    only the noise); `q0` None: the midpoint of the joint limits [rad | m].
+    only the noise); `q0` None: where the cell parks the robot (`robot.home`, else the
+    middle of the joint limits) [rad | m].
     `on_sample(t, q)`, if set, is called at every executed sample (progress displays; it
     may call `stop`).
     """
@@ -116,7 +117,7 @@ class VirtualCell(Controller):
         self.spec = spec
         robot = self._truth.nominal
         self._lower, self._upper = robot.lower, robot.upper
-        q = (self._lower + self._upper) / 2 if q0 is None else np.array(q0, dtype=float)
+        q = robot.parked(spec.robot.home) if q0 is None else np.array(q0, dtype=float)
         if q.shape != (robot.nq,):
             raise ControllerError(f"q0 must have {robot.nq} values, found shape {q.shape}")
         self._check_limits(q[None, :], "the start configuration")
@@ -155,8 +156,9 @@ class VirtualCell(Controller):
         absolute terms (module docstring). Poses are taken as a database stores them
         (`robline.cell.dbschema.stored`), so that a fresh database of the file and its
         virtual cell agree to the last bit. `seed` None: the section's, else 0; `q0` None:
-        the midpoint of the joint limits [rad | m]. CellFileError if the file is missing or
-        malformed, SimulationConfigError (at file:line:col) if its section is.
+        where the cell parks the robot (`robot.home`, else the middle of the joint limits)
+        [rad | m]. CellFileError if the file is missing or malformed, SimulationConfigError
+        (at file:line:col) if its section is.
         """
         cell = file if isinstance(file, CellFile) else load_cell_file(file)
         if cell.names_virtual_cell:

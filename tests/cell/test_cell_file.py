@@ -4,6 +4,7 @@ database records only which file's virtual cell it runs on, an export names that
 from __future__ import annotations
 
 import json
+import re
 import shutil
 import sqlite3
 from pathlib import Path
@@ -75,8 +76,8 @@ def test_a_fresh_database_holds_no_trace_of_the_section(tmp_path: Path) -> None:
         pass
     text = dump(tmp_path / "a.db")
     assert "'simulation'" not in text and "simulation" not in text
-    for key, value in leaves(MARKED):
-        assert key not in text, key
+    for key, value in leaves(MARKED):  # as a key: the robot's pose_accuracy is the cell's
+        assert re.search(rf"\b{key}\b", text) is None, key
         if len(str(value)) > 5:  # the marked values (not the zeros)
             assert str(value) not in text, (key, value)
     for si in ("1.23456789e-07", "0.00187654321", "0.000123456789"):  # nor in SI
@@ -88,7 +89,7 @@ def test_a_fresh_database_holds_no_trace_of_the_section(tmp_path: Path) -> None:
     names = {"seed", "robot", "tools", "parts", "camera", "tablet", "vacuum", "ideal"}
     for key, _ in leaves(load_cell_file(SCARA).simulation):
         if key not in names:  # words the cell itself uses (a tool is named camera)
-            assert key not in text, key
+            assert re.search(rf"\b{key}\b", text) is None, key
     assert "0.001 in" not in text and "0.01 in" not in text
 
 

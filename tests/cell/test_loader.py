@@ -58,6 +58,7 @@ def replaced(old: str, new: str) -> str:
 
 def test_valid_file_converts_units_and_orders_parents_first() -> None:
     spec = parse_cell_text(VALID, "cell.yaml", CELLS)
+    assert spec.robot.home == {} and spec.robot.pose_accuracy is None  # neither is required
     assert spec.frames["base"].T[2, 3] == pytest.approx(0.1, abs=POSE_TOL)
     assert spec.frames["ref"].T[0, 3] == pytest.approx(0.0254, abs=POSE_TOL)
     board = spec.frames["board"].T
@@ -174,6 +175,34 @@ MALFORMED = [
         "lower < upper",
     ),
     ("unknown tool kind", "kind: camera", "kind: laser", "laser", "must be one of"),
+    (
+        "home outside the limits",
+        "  repeatability: 0.03",
+        "  repeatability: 0.03\n  home: {shoulder_pan_joint: 190, shoulder_lift_joint: 0}",
+        "190,",
+        "outside the joint's limits [-180, 180] deg",
+    ),
+    (
+        "home of a joint that is not actuated",
+        "  repeatability: 0.03",
+        "  repeatability: 0.03\n  home: {shoulder_pan_joint: 0, elbow_joint: 0}",
+        "elbow_joint: 0}",
+        "'elbow_joint' is not an actuated joint",
+    ),
+    (
+        "home missing a joint",
+        "  repeatability: 0.03",
+        "  repeatability: 0.03\n  home: {shoulder_pan_joint: 0}",
+        "{shoulder_pan_joint: 0}",
+        "missing: shoulder_lift_joint",
+    ),
+    (
+        "pose accuracy in metres",
+        "  repeatability: 0.03",
+        "  repeatability: 0.03\n  pose_accuracy: 0.0001",
+        "0.0001",
+        "not plausible",
+    ),
 ]
 
 

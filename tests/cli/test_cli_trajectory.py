@@ -19,7 +19,7 @@ from robline.trajectory.csvio import read_trajectory, sidecar
 ROOT = Path(__file__).resolve().parents[2]
 TASKS = sorted(p.name for p in (ROOT / "tasks").glob("*.yaml"))
 #: exit status of each shipped task on the default seed: the uncalibrated ones miss
-EXIT = {"assembly_uncalibrated.yaml": 1, "tour.yaml": 1, "ur5_assembly.yaml": 1}
+EXIT = {"assembly_uncalibrated.yaml": 1, "tour.yaml": 1, "ur5_assembly_uncalibrated.yaml": 1}
 #: slack of the limit checks on the resampled joints [rad | m, /s]
 LIMIT_SLACK = 1e-9
 #: the velocity column against the positions' finite differences, as a fraction of the

@@ -109,7 +109,7 @@ def test_the_calibrated_scara_job_reads_back(calibrated_scara, language) -> None
 
 
 def test_the_ur5_job_reads_back(tmp_path) -> None:
-    script = parse_task(ROOT / "tasks" / "ur5_assembly.yaml")
+    script = parse_task(ROOT / "tasks" / "ur5_assembly_uncalibrated.yaml")
     spec = load_cell(ROOT / "cells" / "ur5_assembly.yaml")
     with CellDatabase.create(str(tmp_path / "ur5.db"), spec) as db:
         program, texts = render(script, db, "urscript", WHEN)
@@ -171,7 +171,7 @@ def test_what_cannot_be_a_program_is_refused_and_nothing_is_written(tmp_path, ca
     task = ROOT / "tasks" / "assembly_uncalibrated.yaml"
     assert main(["export", str(task), "--format", "urscript", "-o", str(out)]) == 2
     assert "URScript drives a Universal Robots arm" in capsys.readouterr().err
-    ur = ROOT / "tasks" / "ur5_assembly.yaml"
+    ur = ROOT / "tasks" / "ur5_assembly_uncalibrated.yaml"
     assert main(["export", str(ur), "--format", "krl", "-o", str(out)]) == 2
     assert "for a 4-axis SCARA" in capsys.readouterr().err
     assert not list(tmp_path.iterdir())

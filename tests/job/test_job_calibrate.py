@@ -150,3 +150,47 @@ def test_calibrate_auto_can_skip_what_has_not_changed(db, task) -> None:
     ]
     with pytest.raises(PlanError, match="unknown option 'skip'"):
         Job(task("  - calibrate: {stage: auto, skip: true}\n"), db)
+
+
+def test_calibrate_auto_names_what_a_part_or_a_vacuum_lacks(tmp_path, db, task) -> None:
+    import dataclasses
+
+    from robline.calibration.auto import derive
+    from robline.cell.db import CellDatabase
+    from robline.cell.loader import load_cell
+    from robline.errors import CalibrationError
+
+    script = task("  - calibrate: auto\n  - pick: chip1\n  - place: {part: chip1, at: hole1}\n")
+    spec = load_cell(SCARA)
+    one_fiducial = dataclasses.replace(
+        spec, frames={n: f for n, f in spec.frames.items() if n != "chip1_f2"}
+    )
+    with CellDatabase.create(tmp_path / "one.db", one_fiducial) as lacking:
+        with pytest.raises(
+            CalibrationError, match=r"part 'chip1' cannot be located .*1 \(chip1_f1\)"
+        ):
+            derive(script, lacking)
+        # taken where the database puts it, on the user's word
+        assert "rigid_body" not in [s for s, _ in derive(script, lacking, as_placed=("chip1",))]
+    with pytest.raises(CalibrationError, match="as_placed names 'block4', which the task does not"):
+        derive(script, db, as_placed=("block4",))
+    no_probe = dataclasses.replace(
+        spec,
+        tools={n: t for n, t in spec.tools.items() if t.kind != "probe"},
+        frames={n: f for n, f in spec.frames.items() if n != "stylus"},
+    )
+    with (
+        CellDatabase.create(tmp_path / "noprobe.db", no_probe) as lacking,
+        pytest.raises(CalibrationError, match="'vacuum' carries no stylus probe"),
+    ):
+        derive(script, lacking)
+    job = Job(
+        task(
+            "  - calibrate: {stage: auto, as_placed: [chip1]}\n"
+            "  - pick: chip1\n  - place: {part: chip1, at: hole1}\n"
+        ),
+        db,
+    )
+    assert "rigid_body" not in [getattr(s, "stage", None) for s in job.script.steps]
+    with pytest.raises(PlanError, match="as_placed must be a list of part names"):
+        Job(task("  - calibrate: {stage: auto, as_placed: chip1}\n"), db)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import dataclasses
 
 import numpy as np
 import pytest
@@ -29,10 +30,12 @@ def ideal() -> tuple[VirtualCell, Nominal]:
     return VirtualCell(spec, sim, truth=Truth.ideal(spec, sim)), Nominal(spec)
 
 
-def test_starts_at_the_middle_of_the_limits_or_at_q0() -> None:
+def test_starts_at_the_cells_home_or_the_middle_of_the_limits_or_at_q0() -> None:
     spec, sim = spec_of("scara"), sim_of("scara")
     cell = VirtualCell(spec, sim, seed=1)
-    assert cell.joints() == pytest.approx([0.0, 0.0, -0.1, 0.0])
+    assert cell.joints() == pytest.approx([0.0, np.pi / 2, 0.0, 0.0])  # robot.home
+    unparked = dataclasses.replace(spec, robot=dataclasses.replace(spec.robot, home={}))
+    assert VirtualCell(unparked, sim, seed=1).joints() == pytest.approx([0.0, 0.0, -0.1, 0.0])
     q0 = np.array([0.2, 0.4, -0.05, 0.0])
     assert np.array_equal(VirtualCell(spec, sim, seed=1, q0=q0).joints(), q0)
     with pytest.raises(ControllerError, match="limits of joint 'quill'"):

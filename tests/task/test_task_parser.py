@@ -299,7 +299,8 @@ def test_shipped_tasks_parse_and_name_things_of_their_cell(path: Path) -> None:
     t = parse_task(path)
     spec = load_cell(t.cell)
     joints = {j.name for j in spec.robot.joints}
-    assert t.tool in spec.tools and set(t.home) == joints
+    # a home of its own, or the cell's robot.home
+    assert t.tool in spec.tools and set(t.home or spec.robot.home) == joints
     for s in t.steps:
         names = [getattr(s, k) for k in ("target", "part", "at", "grip") if getattr(s, k, None)]
         assert all(n.split("/")[-1] in spec.frames for n in names), (s, names)

@@ -48,6 +48,7 @@ from typing import Any
 import numpy as np
 
 from robline.calibration.base import StageContext
+from robline.calibration.gates import RobotScale
 from robline.calibration.local_map.fit import (
     CANDIDATES,
     RAISED,
@@ -306,7 +307,7 @@ def plan_map(options: Mapping[str, Any], context: StageContext) -> MapSetup:
             f"elbow, wrist (e.g. {{elbow: right}}), found {branch!r}"
         ) from exc
     speed = opts.percent("speed", SPEED_SCALE)
-    gates = opts.gates(DEFAULT_GATES)
+    gates = opts.gates(RobotScale.of(context.robot).gates(DEFAULT_GATES, "repeatability"))
     search = opts.quantity("search", SEARCH, "length", 0.5e-3, 0.02)
     robot = context.robot
     T_e_v = robot.T_e_tcf(cam)

@@ -5,13 +5,23 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from functools import partial
 from typing import Any
 
 import numpy as np
 
 from robline.calibration.base import StageContext
-from robline.calibration.moves import APPROACH, SPEED_SCALE, lifted_route, solve
+from robline.calibration.gates import RobotScale
+from robline.calibration.moves import (
+    APPROACH,
+    CLEARANCE,
+    OVERTRAVEL,
+    SPEED_SCALE,
+    TOUCH_SPEED,
+    lifted_route,
+    solve,
+)
 from robline.calibration.options import StageOptions
 from robline.calibration.rigid.solve import K_SIGMA, MAX_ROTATION, RigidMeasurement, observability
 from robline.errors import CalibrationError
@@ -41,19 +51,22 @@ LOOKS = 8  #: images of each feature, each after a fresh arrival (averaged): a p
 LOOK_LIFT = 5e-3  #: the camera backs off this far between looks [m]
 SIGMA = 0.1e-3  #: default measurement uncertainty on an uncompensated robot [m]
 MAX_SHIFT = 5e-3  #: the largest shift of F' accepted by default [m]
-CLEARANCE, OVERTRAVEL, TOUCH_SPEED = 5e-3, 3e-3, 5e-3  #: guarded moves, as tcf_z [m, m/s]
 
 
 @dataclass(frozen=True)
 class TouchOff:
     """A guarded move onto a feature: the touch tool, the joints above it [rad | m], and
     its TCF's start and end poses, `CLEARANCE` above and `OVERTRAVEL` below the feature
-    as the database has it [m]."""
+    as the database has it (both scaled by the robot's accuracy, `RobotScale`) [m]; `via`
+    the joints passed on the way from the camera over the feature (two lifted by
+    `APPROACH` when the direct move would collide: the touch tool skims a tall part beside
+    the feature; none otherwise)."""
 
     tool: str
     q_top: np.ndarray
     T_top: np.ndarray
     T_bottom: np.ndarray
+    via: tuple[np.ndarray, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -70,13 +83,28 @@ class Feature:
     via: tuple[np.ndarray, ...] = ()
 
 
-def touch_off(robot: CellRobot, tool: str, T_m_M: np.ndarray, q: np.ndarray, name: str) -> TouchOff:
-    """The guarded move of `tool` onto the feature at `T_m_M`, planned from joints `q`."""
+def _solve_with(
+    robot: CellRobot, tool: str, T: np.ndarray, seed: np.ndarray, what: str
+) -> np.ndarray:
+    return solve(robot, T, tool, seed, what)
+
+
+def touch_off(
+    robot: CellRobot,
+    tool: str,
+    T_m_M: np.ndarray,
+    q: np.ndarray,
+    name: str,
+    via: tuple[np.ndarray, ...] = (),
+) -> TouchOff:
+    """The guarded move of `tool` onto the feature at `T_m_M`, planned from joints `q`,
+    passing `via` on the way."""
     T_on = tcf_on_target(T_m_M)
-    T_top, T_bottom = lift(T_on, CLEARANCE), lift(T_on, -OVERTRAVEL)
+    acc = RobotScale.of(robot).accuracy
+    T_top, T_bottom = lift(T_on, CLEARANCE * acc), lift(T_on, -OVERTRAVEL * acc)
     q_top = solve(robot, T_top, tool, q, f"the touch-off above {name!r}")
     solve(robot, T_bottom, tool, q_top, f"the touch-off on {name!r}")
-    return TouchOff(tool, q_top, T_top, T_bottom)
+    return TouchOff(tool, q_top, T_top, T_bottom, via)
 
 
 @dataclass(frozen=True)
@@ -182,9 +210,23 @@ def plan_rigid(options: Mapping[str, Any], context: StageContext) -> RigidSetup:
         via = lifted_route(
             context, q_from, T_from, q_cam, T_cam, lift_ik, speed, f"the camera over {n!r}"
         )
-        guarded = (
-            None if touch is None or mode != "3d" else touch_off(robot, touch, T_m_M, q_cam, n)
-        )
+        guarded = None
+        if touch is not None and mode == "3d":
+            guarded = touch_off(robot, touch, T_m_M, q_cam, n)
+            guarded = replace(
+                guarded,
+                via=lifted_route(
+                    context,
+                    q_cam,
+                    T_cam,
+                    guarded.q_top,
+                    guarded.T_top,
+                    lift_ik,
+                    speed,
+                    f"the touch-off above {n!r}",
+                    partial(_solve_with, robot, touch),
+                ),
+            )
         features.append(Feature(n, T_m_M, q_cam, guarded, via))
         q = q_cam if guarded is None else guarded.q_top
     last_tool = touch if touch is not None and mode == "3d" else cam
@@ -215,15 +257,16 @@ def moves_of(s: RigidSetup) -> list[tuple[np.ndarray, str]]:
         out.extend((q, f"a lift on the way to the camera over {f.name!r}") for q in f.via)
         out.append((f.q_camera, f"the camera over {f.name!r}"))
         if f.touch is not None:
+            out.extend(
+                (q, f"a lift on the way to the touch-off above {f.name!r}") for q in f.touch.via
+            )
             out.append((f.touch.q_top, f"the touch-off above {f.name!r}"))
     return [*out, (s.q_retract, "the retract")]
 
 
 __all__ = [
-    "CLEARANCE",
     "LOOK_LIFT",
     "OPTIONS",
-    "OVERTRAVEL",
     "Feature",
     "RigidSetup",
     "moves_of",

@@ -120,6 +120,8 @@ class RigidBodyStage(CalibrationStage):
                 float(np.std(np.array(looks)[:, :2])) if s.looks > 1 else 0.0,
             )
             if f.touch is not None:
+                for q_via in f.touch.via:
+                    mover.go(q_via, f"a lift on the way to the touch-off above {f.name!r}")
                 mover.go(f.touch.q_top, f"the touch-off above {f.name!r}")
                 q_hit = guarded_touch(
                     mover,
@@ -220,7 +222,11 @@ def _predicted(
         _, q_cam, _ = comp.goal(
             f.name, T_m_M, T_cam, T_e_v, s.camera, sol.q, sol.configuration, solve_on
         )
-    guarded = None if f.touch is None else touch_off(robot, f.touch.tool, T_m_M, q_cam, f.name)
+    guarded = (
+        None
+        if f.touch is None
+        else touch_off(robot, f.touch.tool, T_m_M, q_cam, f.name, f.touch.via)
+    )
     return Feature(f.name, f.T_m_M, q_cam, guarded, f.via)
 
 

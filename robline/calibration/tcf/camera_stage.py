@@ -41,6 +41,7 @@ from typing import Any
 import numpy as np
 
 from robline.calibration.base import CalibrationStage, Correction, StageContext
+from robline.calibration.gates import RobotScale
 from robline.calibration.moves import (
     APPROACH,
     SPEED_SCALE,
@@ -204,7 +205,7 @@ def plan_camera(
     spread = opts.quantity("spread", abs(angle), "angle", 0.0, 2 * math.pi)
     method = opts.choice("method", "lsq", ("lsq", "closed_form"))
     speed = opts.percent("speed", SPEED_SCALE)
-    gates = opts.gates(DEFAULT_GATES)
+    gates = opts.gates(RobotScale.of(context.robot).gates(DEFAULT_GATES))
 
     T_m_dot = robot.T_m_frame(dot)
     if dot_xy is None:

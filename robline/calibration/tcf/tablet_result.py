@@ -28,6 +28,19 @@ class TabletConfig:
 
 
 @dataclass(frozen=True)
+class FaceTouch:
+    """A guarded move of the stylus onto the tablet's face at D's origin: the joints above
+    [rad | m], the stylus's start and end poses [m] (a clearance above, an overtravel below
+    the face as the database has it), and the flange height at which the database's stylus
+    would be on the face (`h0`, along D's Z) [m]."""
+
+    q_top: np.ndarray
+    T_top: np.ndarray
+    T_bottom: np.ndarray
+    h0: float
+
+
+@dataclass(frozen=True)
 class TabletSetup:
     """Everything the run needs, planned before the first motion."""
 
@@ -50,6 +63,10 @@ class TabletSetup:
     q_approach: np.ndarray
     q_retract: np.ndarray
     configs: list[TabletConfig]
+    #: the guarded move that finds the face's height first (None: the tool's z is known)
+    face_touch: FaceTouch | None = None
+    #: how far the face was found above where the database puts it, along D's Z [m]
+    face_shift: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -104,6 +121,9 @@ class TabletSettings:
     turn_probe: bool
     hover: float
     speed: float
+    #: the face found this far above where the database puts it by a touch-off first [m]
+    #: (None: no touch-off, the tool's z was calibrated)
+    face_shift: float | None = None
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -247,6 +267,7 @@ def tablet_correction(
             turn_probe=setup.turn,
             hover=setup.hover,
             speed=setup.speed,
+            face_shift=None if setup.face_touch is None else setup.face_shift,
         ),
         gates=passed,
         motion_time=motion_time,
@@ -256,6 +277,7 @@ def tablet_correction(
 
 
 __all__ = [
+    "FaceTouch",
     "TabletClosedForm",
     "TabletConfig",
     "TabletFit",

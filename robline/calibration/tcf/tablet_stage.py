@@ -30,23 +30,30 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Mapping
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
 
 from robline.calibration.base import CalibrationStage, Correction, StageContext
+from robline.calibration.gates import RobotScale
 from robline.calibration.moves import (
     APPROACH,
+    CLEARANCE,
+    OVERTRAVEL,
+    TOUCH_SPEED,
     Mover,
     check_chain,
     check_turn,
     extra_turns,
+    guarded_touch,
     solve,
     turn_about,
 )
 from robline.calibration.options import Gates, StageOptions
 from robline.calibration.tcf.closed_form import MAX_TILT, MIN_MOVE, MIN_ROTATION, check_triple
 from robline.calibration.tcf.tablet_result import (
+    FaceTouch,
     TabletConfig,
     TabletSample,
     TabletSetup,
@@ -68,6 +75,7 @@ OPTIONS = (
     "spread",
     "turn_probe",
     "hover",
+    "touch",
     "edge_margin",
     "method",
     "speed",
@@ -142,8 +150,32 @@ def _area(context: StageContext, tablet: str, edge: float) -> tuple[np.ndarray, 
     return se3.inv(db.resolve(fixture, tablet)), sx, sy
 
 
-def plan_tablet(options: Mapping[str, Any], context: StageContext) -> TabletSetup:
-    """Check the options and plan every configuration (no motion)."""
+def z_calibrated(context: StageContext, tool: str) -> bool:
+    """Whether a tcf_z run wrote `tool`'s z (so the robot's height error at the cell's
+    calibration site is in it, and the stylus can hover at `hover` without a touch-off)."""
+    return any((rev.data or {}).get("stage") == "tcf_z" for rev in context.db.history(tool))
+
+
+def _face_touch(context: StageContext, probe: str, T_m_D: np.ndarray, q: np.ndarray) -> FaceTouch:
+    """The guarded move of the stylus onto the face at D's origin (`CLEARANCE` above to
+    `OVERTRAVEL` below, scaled by the robot's accuracy), planned from `q`."""
+    robot = context.robot
+    acc = RobotScale.of(robot).accuracy
+    T_on = tcf_on_target(T_m_D)
+    T_top, T_bottom = lift(T_on, CLEARANCE * acc), lift(T_on, -OVERTRAVEL * acc)
+    q_top = solve(robot, T_top, probe, q, "the touch-off above the tablet")
+    solve(robot, T_bottom, probe, q_top, "the touch-off on the tablet")
+    R = robot.robot.fk(q_top)[:3, :3]
+    h0 = -float(T_m_D[:3, 2] @ (R @ robot.T_e_tcf(probe)[:3, 3]))
+    return FaceTouch(q_top, T_top, T_bottom, h0)
+
+
+def plan_tablet(
+    options: Mapping[str, Any], context: StageContext, face_shift: float | None = None
+) -> TabletSetup:
+    """Check the options and plan every configuration (no motion). `face_shift` [m]: the
+    face found by the touch-off this far above the database's (None: not yet touched; with
+    `touch` the touch-off is planned first)."""
     opts = StageOptions("tablet_tcf", options, OPTIONS)
     tool, probe, tablet = _names(opts, context)
     robot = context.robot
@@ -175,16 +207,30 @@ def plan_tablet(options: Mapping[str, Any], context: StageContext) -> TabletSetu
     spread = opts.quantity("spread", abs(angle), "angle", 0.0, 2 * math.pi)
     turn = opts.boolean("turn_probe", True)
     hover = opts.quantity("hover", DEFAULT_HOVER, "length", 0.0, 0.02)
+    touch_opt = opts.raw.get("touch", "auto")
+    if touch_opt not in ("auto", True, False):
+        raise CalibrationError(
+            f"tablet_tcf: option 'touch' must be auto, true or false, found {touch_opt!r}"
+        )
+    touch = not z_calibrated(context, tool) if touch_opt == "auto" else bool(touch_opt)
     edge = opts.quantity("edge_margin", DEFAULT_EDGE, "length", 0.0, 0.1)
     method = opts.choice("method", "lsq", ("lsq", "closed_form"))
     speed = opts.percent("speed", DEFAULT_SPEED)
-    gates = opts.gates(DEFAULT_GATES)
+    gates = opts.gates(RobotScale.of(context.robot).gates(DEFAULT_GATES))
     T_D_fix, ax, ay = _area(context, tablet, edge)
 
     T_m_D = robot.T_m_frame(tablet)
-    T_c = lift(tcf_on_target(T_m_D), hover)  # the stylus over D's origin, Z into the face
+    face = None
+    if touch and face_shift is None:
+        face = _face_touch(context, probe, T_m_D, context.q)
+    T_m_face = T_m_D @ se3.trans(0.0, 0.0, face_shift or 0.0)  # the face as found
+    T_c = lift(tcf_on_target(T_m_face), hover)  # the stylus over D's origin, Z into the face
     q_approach = solve(
-        robot, lift(T_c, APPROACH), probe, context.q, "the approach above the tablet"
+        robot,
+        lift(T_c, APPROACH),
+        probe,
+        context.q if face is None else face.q_top,
+        "the approach above the tablet",
     )
     q1 = solve(robot, T_c, probe, q_approach, "configuration 1")
     T_e_probe = robot.T_e_tcf(probe)
@@ -244,18 +290,53 @@ def plan_tablet(options: Mapping[str, Any], context: StageContext) -> TabletSetu
         q_approach,
         q_retract,
         configs,
+        face,
+        face_shift or 0.0,
     )
 
 
-def _check_moves(context: StageContext, setup: TabletSetup) -> None:
-    """Collision-check every planned move from `context.q`."""
+def _check_moves(context: StageContext, setup: TabletSetup, q0: np.ndarray | None = None) -> None:
+    """Collision-check every planned move from `q0` (default `context.q`); the touch-off
+    line is meant to touch and is not."""
+    face = (
+        []
+        if setup.face_touch is None
+        else [(setup.face_touch.q_top, "the touch-off above the tablet")]
+    )
     check_chain(
         context,
-        [(setup.q_approach, "the approach above the tablet")]
+        face
+        + [(setup.q_approach, "the approach above the tablet")]
         + [(c.q, f"configuration {c.role}") for c in setup.configs]
         + [(setup.q_retract, "the retract above the tablet")],
         setup.speed,
+        q0,
     )
+
+
+def _find_face(
+    setup: TabletSetup, options: Mapping[str, Any], context: StageContext, mover: Mover
+) -> TabletSetup:
+    """Touch the face with the stylus, then plan the configurations above the face as
+    found (checked from the touch-off's start)."""
+    face = setup.face_touch
+    assert face is not None
+    mover.go(face.q_top, "the touch-off above the tablet")
+    q = guarded_touch(
+        mover,
+        setup.probe,
+        face.T_top,
+        face.T_bottom,
+        TOUCH_SPEED,
+        "tablet_tcf: the touch-off on the tablet",
+        "raise the robot's `pose_accuracy` in the cell file, or run tcf_z first",
+    )
+    T_m_D = context.robot.T_m_frame(setup.tablet)
+    h = float(T_m_D[:3, 2] @ (context.robot.robot.fk(q)[:3, 3] - T_m_D[:3, 3]))
+    mover.go(face.q_top, "the touch-off above the tablet")
+    found = plan_tablet(options, replace(context, q=face.q_top), h - face.h0)
+    _check_moves(context, found, face.q_top)
+    return replace(found, face_touch=face)
 
 
 class TabletTcfStage(CalibrationStage):
@@ -288,6 +369,8 @@ class TabletTcfStage(CalibrationStage):
                 "lower `hover`; nothing moved"
             )
         mover = Mover(robot, ctrl, setup.speed, context.check_path)
+        if setup.face_touch is not None:
+            setup = _find_face(setup, options, context, mover)
         readings: list[TabletSample] = []
         halves = (0.0, math.pi) if setup.turn else (0.0,)
         try:

@@ -38,8 +38,9 @@ class ZSetup:
     T_bottom: np.ndarray  # ... the overtravel below it
     q_top: np.ndarray
     focus_q: list[np.ndarray]
-    focus_dz: list[float]
+    focus_dz: list[float]  # the scan's heights about the database's object plane [m]
     q_retract: np.ndarray  # APPROACH above where the stage ends
+    T_focus: np.ndarray | None = None  # the camera's TCF on the dot (None: no camera)
 
 
 @dataclass(frozen=True, kw_only=True)

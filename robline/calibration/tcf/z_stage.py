@@ -8,7 +8,9 @@
    stands at the site: a height error of the robot there is absorbed, as in the paper's
    later board touch-offs. `z_vac` given (a caliper measurement, mm) is written as it is;
    the touch-off then only gives Z_LJF1 for the camera (none at all with `camera: none`).
-2. Z_cam: the camera over the dot scans heights over `focus_range` by `focus_step`; the
+2. Z_cam: the camera over the dot scans heights over `focus_range` by `focus_step`,
+   centred (by whole steps) where the touch-offs put the object plane: a robot that stands
+   3 mm low at the touch point stands about as low over the dot 15 mm away. The
    height of best focus (`robline.calibration.tcf.focus`: the symmetry centre of the blur
    curve) is Z_LJF2, and Z_cam = Z_vac + Z_LJF2 - Z_LJF1 (the paper's step 5).
 
@@ -23,14 +25,19 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Mapping
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
 
 from robline.calibration.base import CalibrationStage, Correction, StageContext
+from robline.calibration.gates import RobotScale
 from robline.calibration.moves import (
     APPROACH,
+    CLEARANCE,
+    OVERTRAVEL,
     SPEED_SCALE,
+    TOUCH_SPEED,
     Mover,
     check_chain,
     guarded_touch,
@@ -63,14 +70,13 @@ OPTIONS = (
     "max_focus_mismatch",
 )
 DEFAULT_OFFSET = (15e-3, 0.0)  #: the touch point beside the dot, in the dot frame [m]
-CLEARANCE = 5e-3  #: a guarded move starts this far above the nominal surface [m]
-OVERTRAVEL = 3e-3  #: and is planned this far below it [m]
-TOUCH_SPEED = 5e-3  #: [m/s]
 FOCUS_RANGE = 6e-3  #: the focus scan covers +- this about the nominal object plane [m]
 FOCUS_STEP = 0.5e-3  #: [m]
 DEFAULT_REPEATS = 5  #: touch-offs
-MAX_STD_Z = 0.02e-3  #: gate: the touch-offs' population standard deviation [m]
-MAX_CHANGE_Z = 3e-3  #: gate: a TCF z's change (a robot's height error is absorbed) [m]
+#: gate: the touch-offs' population standard deviation [m] (scaled by the repeatability)
+MAX_STD_Z = 0.02e-3
+#: gate: a TCF z's change (a robot's height error is absorbed) [m] (scaled by the accuracy)
+MAX_CHANGE_Z = 3e-3
 MAX_FOCUS_MISMATCH = 5.0  #: gate: the focus curve against its mirror image, RMS [px²]
 
 
@@ -117,8 +123,9 @@ def plan_z(options: Mapping[str, Any], context: StageContext) -> ZSetup:
     ]
     repeats = opts.integer("repeats", DEFAULT_REPEATS, 1, 100)
     z_vac = opts.quantity("z_vac", math.nan, "length", 1e-3, 1.0) if "z_vac" in opts.raw else None
-    clearance = opts.quantity("clearance", CLEARANCE, "length", 0.5e-3, 0.05)
-    overtravel = opts.quantity("overtravel", OVERTRAVEL, "length", 0.1e-3, 0.02)
+    scale = RobotScale.of(context.robot)  # the search and the gates scale with the robot
+    clearance = opts.quantity("clearance", CLEARANCE * scale.accuracy, "length", 0.5e-3, 0.05)
+    overtravel = opts.quantity("overtravel", OVERTRAVEL * scale.accuracy, "length", 0.1e-3, 0.05)
     touch_speed = opts.quantity("touch_speed", TOUCH_SPEED, "length", 0.1e-3, 0.05)
     focus_range = opts.quantity("focus_range", FOCUS_RANGE, "length", 1e-3, 0.05)
     focus_step = opts.quantity("focus_step", FOCUS_STEP, "length", 0.05e-3, 5e-3)
@@ -130,8 +137,8 @@ def plan_z(options: Mapping[str, Any], context: StageContext) -> ZSetup:
         )
     speed = opts.percent("speed", SPEED_SCALE)
     gates = (
-        opts.quantity("max_std_z", MAX_STD_Z, "length", 0.0, 0.01),
-        opts.quantity("max_change_z", MAX_CHANGE_Z, "length", 0.0, 0.05),
+        opts.quantity("max_std_z", MAX_STD_Z * scale.repeatability, "length", 0.0, 0.01),
+        opts.quantity("max_change_z", MAX_CHANGE_Z * scale.accuracy, "length", 0.0, 0.05),
         opts.number("max_focus_mismatch", MAX_FOCUS_MISMATCH, 0.0, 1e3),
     )
     robot = context.robot
@@ -157,6 +164,7 @@ def plan_z(options: Mapping[str, Any], context: StageContext) -> ZSetup:
             )
         except RoblineError as exc:
             raise CalibrationError(f"tcf_z: the touch-off line cannot be planned: {exc}") from exc
+    T_c = None
     if cam is not None:
         T_dot = T_m_at.copy()
         dot = previous_dot(context, cam, at)
@@ -164,21 +172,9 @@ def plan_z(options: Mapping[str, Any], context: StageContext) -> ZSetup:
             T_dot[:2, 3] = dot
         T_c = tcf_on_target(T_dot)
         n = round(focus_range / focus_step)
-        q = solve(robot, lift(T_c, APPROACH), cam, q_top, "the camera above the dot")
-        for k in range(-n, n + 1):
-            dz = k * focus_step
-            q = solve(robot, lift(T_c, dz), cam, q, f"the focus height {dz * 1e3:+.2f} mm")
-            focus_q.append(q)
-            dzs.append(dz)
-    q_end = focus_q[-1] if focus_q else q_top
-    end_tool = cam if cam is not None and focus_q else tool
-    q_retract = (
-        context.q
-        if not touch
-        else solve(
-            robot, lift(robot.fk_tcf(q_end, end_tool), APPROACH), end_tool, q_end, "the retract"
-        )
-    )
+        dzs = [k * focus_step for k in range(-n, n + 1)]
+        focus_q = _focus_joints(robot, cam, T_c, dzs, q_top)
+    q_retract = context.q if not touch else _retract(robot, focus_q, q_top, cam or tool, tool)
     return ZSetup(
         tool,
         cam,
@@ -197,7 +193,60 @@ def plan_z(options: Mapping[str, Any], context: StageContext) -> ZSetup:
         focus_q,
         dzs,
         q_retract,
+        T_c,
     )
+
+
+def _focus_joints(
+    robot: Any, cam: str, T_c: np.ndarray, dzs: list[float], q: np.ndarray
+) -> list[np.ndarray]:
+    """The joints of the focus scan: the camera's TCF `dz` [m] above `T_c` for each `dz`,
+    from the approach above the dot, each seeded by the last."""
+    q = solve(robot, lift(T_c, APPROACH), cam, q, "the camera above the dot")
+    out = []
+    for dz in dzs:
+        q = solve(robot, lift(T_c, dz), cam, q, f"the focus height {dz * 1e3:+.2f} mm")
+        out.append(q)
+    return out
+
+
+def _retract(
+    robot: Any, focus_q: list[np.ndarray], q_top: np.ndarray, cam: str, tool: str
+) -> np.ndarray:
+    """`APPROACH` above where the stage ends: the last focus height, else the touch-off."""
+    q_end, end_tool = (focus_q[-1], cam) if focus_q else (q_top, tool)
+    return solve(
+        robot, lift(robot.fk_tcf(q_end, end_tool), APPROACH), end_tool, q_end, "the retract"
+    )
+
+
+def centred_scan(s: ZSetup, context: StageContext, heights: list[float]) -> ZSetup:
+    """The focus scan moved by whole steps to where the touch-offs put the object plane:
+    the flange found the surface `mean(heights)` above it where the database's TCF z puts
+    it at a height h0, so the robot stands that much off in height there, and the camera's
+    best focus is that much off too (the robot's height error at the dot, 15 mm from the
+    touch point). Unchanged without a camera, touches, or a shift of a step."""
+    if s.camera is None or s.T_focus is None or not heights or len(s.focus_dz) < 2:
+        return s
+    robot = context.robot
+    R = robot.robot.fk(s.q_top)[:3, :3]
+    T_e_tool = robot.T_e_tcf(s.tool)
+    h0 = -float(s.normal @ (R @ T_e_tool[:3, 3]))  # flange height with the TCF on it
+    step = s.focus_dz[1] - s.focus_dz[0]
+    k = round((float(np.mean(heights)) - h0) / step)
+    if k == 0:
+        return s
+    dzs = [dz + k * step for dz in s.focus_dz]
+    focus_q = _focus_joints(robot, s.camera, s.T_focus, dzs, s.q_top)
+    q_retract = _retract(robot, focus_q, s.q_top, s.camera, s.tool)
+    out = replace(s, focus_dz=dzs, focus_q=focus_q, q_retract=q_retract)
+    check_chain(
+        context,
+        [*((q, "a focus height") for q in focus_q), (q_retract, "the retract")],
+        s.speed,
+        s.q_top,
+    )
+    return out
 
 
 class TcfZStage(CalibrationStage):
@@ -219,6 +268,7 @@ class TcfZStage(CalibrationStage):
         cam = None if s.camera is None else context.camera("tcf_z", s.camera, "; nothing moved")
         mover = Mover(robot, ctrl, s.speed, context.check_path)
         heights = _touch_offs(s, robot, ctrl, mover) if s.touch else []
+        s = centred_scan(s, context, heights)
         curve: list[float] = []
         capture = 0.0
         for q in s.focus_q:  # planned only with a camera

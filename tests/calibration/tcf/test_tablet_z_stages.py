@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -21,6 +22,8 @@ MISALIGNMENT_TOL = 0.025e-3
 #: z by touch-off (trip noise and repeatability) and by focus, robot errors off [m]
 Z_VAC_TOL = 0.02e-3
 Z_CAM_TOL = 0.06e-3
+#: the tablet's face by one touch-off (the robot's repeatability, sigma 0.008 mm: 4 sigma) [m]
+FACE_TOL = 0.035e-3
 
 
 def xy_error(rig: Rig, T_new: np.ndarray, tool: str) -> float:
@@ -111,3 +114,38 @@ def test_tcf_z_with_a_caliper_z_vac_still_touches_for_the_camera(tmp_path) -> No
     assert c.changes["vacuum"][2, 3] == pytest.approx(z_true, abs=1e-12)  # written as given
     assert len(c.result.touch_heights) == 5  # Z_LJF1 for Z_cam = Z_vac + Z_LJF2 - Z_LJF1
     assert abs(c.changes["camera"][2, 3] - rig.true_T_e_tcf("camera")[2, 3]) < Z_CAM_TOL
+
+
+def _off_in_height(tmp_path, quill: float) -> Rig:
+    """A SCARA whose quill stands `quill` [mm] off its zero (the robot that far off in
+    height everywhere), stated as accurate to 4 mm (so the stages search that far)."""
+    cell = scara_spec(robot_errors=False, robot={"joint_offsets": {"quill": quill}})
+    robot = dataclasses.replace(cell.spec.robot, pose_accuracy=4e-3)
+    return Rig(
+        tmp_path, dataclasses.replace(cell, spec=dataclasses.replace(cell.spec, robot=robot)), 3
+    )
+
+
+@pytest.mark.parametrize("quill", [3.5, -3.5])
+def test_a_robot_off_in_height_is_found_first(tmp_path, quill) -> None:
+    rig = _off_in_height(tmp_path, quill)
+    # the tablet: at `hover` above the face as the database has it, the stylus is out of
+    # the tablet's reading band (5 mm above, 1 mm below)...
+    with pytest.raises(CalibrationError, match=r"above its reading height|presses into"):
+        get_stage("tablet_tcf").run({**QUICK, "touch": False}, rig.context())
+    # ...so with the tool's z not yet calibrated, the stylus touches the face first
+    c = get_stage("tablet_tcf").run(QUICK, rig.context())
+    tool_dz = rig.true_T_e_tcf("stylus")[2, 3] - rig.db.resolve("flange", "stylus")[2, 3]
+    assert c.result.settings.face_shift == pytest.approx(-quill * 1e-3 + tool_dz, abs=FACE_TOL)
+    assert probe_axis_error(rig, c.changes["vacuum"]) < TABLET_XY_TOL
+    # tcf_z: the focus scan (+-6 mm) centred where the touch-offs put the object plane
+    z = get_stage("tcf_z").run({}, rig.context())
+    centre = float(np.mean(z.result.focus_dz))
+    assert abs(centre + quill * 1e-3) <= 0.25e-3  # whole 0.5 mm steps
+    dz = z.changes["camera"][2, 3] - z.changes["vacuum"][2, 3]
+    true_dz = rig.true_T_e_tcf("camera")[2, 3] - rig.true_T_e_tcf("vacuum")[2, 3]
+    assert abs(dz - true_dz) < Z_CAM_TOL
+    # once tcf_z has written the tool's z, the tablet no longer touches first
+    apply_correction(rig.db, z)
+    again = get_stage("tablet_tcf").run(QUICK, rig.context())
+    assert again.result.settings.face_shift is None
