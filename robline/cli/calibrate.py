@@ -49,10 +49,13 @@ Options (-o KEY=VALUE, the same as a task's calibrate step; lengths mm, angles d
               mode (3d | 2d), looks (8), sigma (0.1 mm), k_sigma (5), max_rotation (15),
               max_shift (5 mm)
   local_map:  region (required), features (those in its footprint, not on parts), camera,
-              turns ([0, -60, -120] deg), repeats (5 sweeps), offset (4 mm: the dot off the
+              turns ([0, -60, -120] deg, or [0, 60, 120] where the arm moves less),
+              repeats (5 sweeps), offset (4 mm: the dot off the
               image centre after the first sweep, for the camera's yaw), defocus (8 mm: the
               defocused looks, for the lean), holdout ([]), models (all), lever (true),
               search (8 mm), speed (50%), max_std {xy}, max_change {xy, theta}, max_residual
+  (the defaults of gates, touch-off depths, sigma and max_shift are for a robot of 2 mm
+  accuracy and 0.025 mm repeatability, and scale with the cell's robot: docs/calibration.md)
 """
 
 

@@ -22,7 +22,8 @@ class CellRobot:
         spec = db.spec()
         self.db = db
         self.robot: RobotModel = load_robot(spec.robot, spec.base_dir)
-        self.solver: IKSolver = make_solver(self.robot, solver)
+        rest = self.robot.parked(spec.robot.home) if spec.robot.home else None
+        self.solver: IKSolver = make_solver(self.robot, solver, rest)
         self.tools = spec.tools
         #: the cell's `robot.home` [rad | m] (None: the cell gives none)
         self.home: np.ndarray | None = (

@@ -352,6 +352,39 @@ def find_dot_nearest(
         return find_dot_near(image, c[0], half, **options)
 
 
+def find_dot_of_pair(
+    image: np.ndarray,
+    expected_px: tuple[float, float],
+    partner_px: tuple[float, float],
+    tol_px: float,
+    min_half_window_px: int = 20,
+    **options: Unpack[DotOptions],
+) -> DotMeasurement:
+    """The dot whose partner (another dot of the same part, `partner_px` (x, y) [px] from it
+    in the image) is in view with it, within `tol_px`: a robot or part off by more than
+    half their spacing puts the partner nearer `expected_px`, and the pair tells them apart.
+    Without such a pair, `find_dot_nearest`."""
+    try:
+        return find_dot(image, **options)
+    except MultipleDotsError as exc:
+        c = exc.centres_px
+        paired = [
+            a
+            for a in c
+            if any(
+                math.hypot(b[0] - a[0] - partner_px[0], b[1] - a[1] - partner_px[1]) <= tol_px
+                for b in c
+                if b is not a
+            )
+        ]
+        if len(paired) != 1:
+            return find_dot_nearest(image, expected_px, min_half_window_px, **options)
+        a = paired[0]
+        others = [b for b in c if b is not a]
+        gap = min(math.hypot(b[0] - a[0], b[1] - a[1]) for b in others)
+        return find_dot_near(image, a, max(min_half_window_px, int(0.5 * gap)), **options)
+
+
 @dataclass(frozen=True)
 class CameraModel:
     """Intrinsic model of the camera as seen in its object plane (see the module docstring

@@ -16,6 +16,7 @@ ROOT = Path(__file__).resolve().parents[2]
 CELLS = {
     "scara": ROOT / "cells" / "scara_assembly.yaml",
     "ur5": ROOT / "cells" / "ur5_assembly.yaml",
+    "panda": ROOT / "cells" / "panda_assembly.yaml",
 }
 STAGES = {  # a few repeats each: the point is the start, the gates and the truth
     "tcf_z": [],

@@ -13,7 +13,13 @@ from robline.errors import (
     MultipleDotsError,
     RoblineError,
 )
-from robline.sensors.camera import CameraModel, find_dot, find_dot_near
+from robline.sensors.camera import (
+    CameraModel,
+    find_dot,
+    find_dot_near,
+    find_dot_nearest,
+    find_dot_of_pair,
+)
 from robline.sim.camera import render_dot, render_dots
 
 #: the paper's low-resolution camera, (width, height) [px]
@@ -312,3 +318,20 @@ def test_find_dot_near_ignores_a_second_dot_outside_its_window() -> None:
         find_dot(img)
     m = find_dot_near(img, (110.0, 115.0), 60)
     assert abs(m.x_px - 100.3) < 0.05 and abs(m.y_px - 120.7) < 0.05
+
+
+def test_a_fiducial_is_told_from_its_partner_by_the_pair() -> None:
+    # a part's two fiducials 140 px apart (7 mm at 0.05 mm/px): the robot 4 mm off puts
+    # the partner (at +140 px) nearer the image centre than the dot wanted
+    dot, partner = (40.3, 131.2), (180.3, 128.6)
+    img = render_dots([dot, partner], RADIUS_PX, IMAGE_SIZE, rng=np.random.default_rng(12))
+    centre = (150.0, 120.0)
+    assert np.hypot(find_dot_nearest(img, centre).x_px - partner[0], 0) <= WORST_TOL_PX
+    m = find_dot_of_pair(img, centre, (140.0, 0.0), tol_px=10.0)
+    assert np.hypot(m.x_px - dot[0], m.y_px - dot[1]) <= WORST_TOL_PX
+    # the partner wanted instead: its partner lies at -140 px
+    m = find_dot_of_pair(img, centre, (-140.0, 0.0), tol_px=10.0)
+    assert np.hypot(m.x_px - partner[0], m.y_px - partner[1]) <= WORST_TOL_PX
+    # no pair matches: the nearest, as before
+    m = find_dot_of_pair(img, centre, (0.0, 140.0), tol_px=10.0)
+    assert np.hypot(m.x_px - partner[0], m.y_px - partner[1]) <= WORST_TOL_PX

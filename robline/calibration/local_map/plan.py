@@ -5,8 +5,9 @@ The stage plans from the live database: for each mapping feature of the region (
 every feature frame inside the region's footprint, 0 <= x <= size_x, 0 <= y <= size_y in
 the region frame, that is not on a part: a part's fiducials move with it), the camera's
 TCF is commanded over the feature where the database has it, once per camera yaw in
-`turns` (default 0, -60, -120 deg about the feature's Z: more than one yaw per feature
-tells the flange's turn from its shift, `robline.compensation.model`),
+`turns` (default 0, -60, -120 deg about the feature's Z, or 0, 60, 120 where those move
+the arm behind its last joint less: a Panda's last joint parks near a limit; more than
+one yaw per feature tells the flange's turn from its shift, `robline.compensation.model`),
 `repeats` sweeps (each look a fresh move, so the robot's repeatability averages). After
 the first sweep, each look puts the dot at `offset` from the image centre (default 4 mm, in
 directions spread over the sweeps and yaws; 0: at the centre): the camera is commanded
@@ -100,6 +101,11 @@ DEFAULT_GATES = Gates(
     residual=0.05e-3,
 )
 DEFAULT_TURNS = (0.0, math.radians(-60.0), math.radians(-120.0))
+#: the mirrored turns (0, 60, 120 deg) are taken when the default ones swing the arm behind
+#: the last joint by this much more [rad | m] between two looks: a change of posture (the
+#: Panda's, 55 deg at its last joint's limit), not the circle an offset camera's flange
+#: turns on (a few degrees either way on the SCARA and the UR5: a tie, the default)
+TURN_MARGIN = math.radians(20.0)
 DEFAULT_REPEATS = 5  #: sweeps: the map's noise at a point goes as 1 / sqrt(sweeps)
 SEARCH = 8e-3  #: the nearest dot farther than this from where it is expected is refused [m]
 OFFSET = 4e-3  #: the dot's offset from the image centre in the later sweeps' looks [m]
@@ -149,10 +155,31 @@ def _names(opts: StageOptions, key: str, default: list[str]) -> list[str]:
     return list(v)
 
 
-def _turns(opts: StageOptions) -> list[float]:
+def _arm_motion(
+    robot: Any, feature: str, cam: str, turns: list[float], q: np.ndarray, conf: Any
+) -> float:
+    """How far [rad | m] the joints before the last move over the camera's `turns` at
+    `feature` (the largest change between looks, each seeded by the one before, the first by
+    `q`; inf if a look cannot be reached)."""
+    prev = None
+    most = 0.0
+    for t in turns:
+        T_v = tcf_on_target(robot.T_m_frame(feature) @ se3.pose(se3.rot_z(t), (0.0, 0.0, 0.0)))
+        try:
+            q, conf = ik(robot, T_v, cam, q, conf)
+        except RoblineError:
+            return math.inf
+        if prev is not None:
+            most = max(most, float(np.max(np.abs(q[:-1] - prev[:-1]))))
+        prev = q
+    return most
+
+
+def _turns(opts: StageOptions) -> list[float] | None:
+    """The `turns` given (None: the default, chosen by the plan with `_arm_motion`)."""
     raw = opts.raw.get("turns")
     if raw is None:
-        return list(DEFAULT_TURNS)
+        return None
     if not isinstance(raw, list) or not raw:
         raise CalibrationError(
             f"{STAGE}: option 'turns' must be a list of camera yaws (deg), found {raw!r}"
@@ -285,7 +312,7 @@ def plan_map(options: Mapping[str, Any], context: StageContext) -> MapSetup:
         raise CalibrationError(
             f"{STAGE}: held-out features {unknown} are not among the mapping features {features}"
         )
-    turns = _turns(opts)
+    given_turns = _turns(opts)
     repeats = opts.integer("repeats", DEFAULT_REPEATS, 1, 100)
     candidates = _names(opts, "models", list(CANDIDATES))
     bad = [c for c in candidates if c not in CANDIDATES]
@@ -314,6 +341,12 @@ def plan_map(options: Mapping[str, Any], context: StageContext) -> MapSetup:
     cam_model = CameraModel.from_tool(robot.tools[cam].params)
     p_m = {f: robot.T_m_frame(f)[:3, 3] for f in features}
     q = np.asarray(context.q, dtype=float)
+    turns = given_turns
+    if turns is None:  # the way the arm behind the last joint moves least (a tie: default)
+        default, mirrored = list(DEFAULT_TURNS), [-t for t in DEFAULT_TURNS]
+        motion = max(_arm_motion(robot, f, cam, default, q, conf) for f in features)
+        mirror = max(_arm_motion(robot, f, cam, mirrored, q, conf) for f in features)
+        turns = mirrored if mirror < motion - TURN_MARGIN else default
     per_feature: dict[str, list[tuple[float, np.ndarray, np.ndarray]]] = {}
     skipped: list[tuple[str, float, str]] = []
     for f in features:

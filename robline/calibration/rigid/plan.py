@@ -49,8 +49,11 @@ LOOKS = 8  #: images of each feature, each after a fresh arrival (averaged): a p
 #: from two fiducials 8 mm apart has a std of about 0.04 deg with 5 (0.055 with 3), its
 #: position 0.0026 mm per axis with 5 and 0.0021 with 8 (the cylinder's tolerance is 0.0381)
 LOOK_LIFT = 5e-3  #: the camera backs off this far between looks [m]
-SIGMA = 0.1e-3  #: default measurement uncertainty on an uncompensated robot [m]
-MAX_SHIFT = 5e-3  #: the largest shift of F' accepted by default [m]
+#: default measurement uncertainty on an uncompensated robot [m], and the largest shift of
+#: F' accepted by default [m], for the reference robot: both scale with the robot's
+#: accuracy (`RobotScale`: its local error across a board is what an unmapped look misses by)
+SIGMA = 0.1e-3
+MAX_SHIFT = 5e-3
 
 
 @dataclass(frozen=True)
@@ -172,10 +175,11 @@ def plan_rigid(options: Mapping[str, Any], context: StageContext) -> RigidSetup:
     mode = opts.choice("mode", "3d" if touch else "2d", ("3d", "2d"))
     if mode == "3d" and touch is None:
         raise CalibrationError("rigid_body: mode 3d needs a touch tool for Δz (`touch:`)")
-    sigma = opts.quantity("sigma", SIGMA, "length", 1e-7, 1e-3)
+    acc = RobotScale.of(context.robot).accuracy
+    sigma = opts.quantity("sigma", SIGMA * acc, "length", 1e-7, 1e-3)
     k_sigma = opts.number("k_sigma", K_SIGMA, 1.0, 100.0)
     max_rotation = opts.quantity("max_rotation", MAX_ROTATION, "angle", 0.0, math.radians(15))
-    max_shift = opts.quantity("max_shift", MAX_SHIFT, "length", 0.0, 0.05)
+    max_shift = opts.quantity("max_shift", MAX_SHIFT * acc, "length", 0.0, 0.05)
     looks = opts.integer("looks", LOOKS, 1, 50)
     touch_speed = opts.quantity("touch_speed", TOUCH_SPEED, "length", 0.1e-3, 0.05)
     speed = opts.percent("speed", SPEED_SCALE)

@@ -44,10 +44,10 @@ from robline.calibration.rigid.result import FeatureDeviation, rigid_correction
 from robline.calibration.rigid.solve import RigidMeasurement, solve_rigid_2d
 from robline.compensation.correct import perturb, predict
 from robline.compensation.regions import Compensator
-from robline.errors import CalibrationError, CameraError, RoblineError
+from robline.errors import CalibrationError, CameraError, DotAtBorderError, RoblineError
 from robline.geometry import se3
 from robline.plan.targets import lift, tcf_on_target
-from robline.sensors.camera import CameraModel, find_dot_nearest
+from robline.sensors.camera import CameraModel, find_dot_nearest, find_dot_of_pair
 
 
 class RigidBodyStage(CalibrationStage):
@@ -95,7 +95,34 @@ class RigidBodyStage(CalibrationStage):
                     mover.go(q_up, f"the camera above {f.name!r}")
                     mover.go(f.q_camera, f"the camera over {f.name!r}")
                 try:  # the dot nearest the image centre: a second fiducial may be in view
-                    m = find_dot_nearest(camera.capture(), model.centre_px)
+                    try:
+                        m = _find(
+                            camera.capture(), model, s, f, robot.fk_tcf(ctrl.joints(), s.camera)
+                        )
+                    except DotAtBorderError as exc:
+                        if j:  # seen whole at the first look: not the robot being off
+                            raise
+                        # an unmapped robot that far off (a few mm, with a part delivered
+                        # 2 mm off): the camera over the dot's rough centre, again
+                        rough = model.pixel_to_vision(*exc.centre_px)
+                        T_seen = robot.fk_tcf(ctrl.joints(), s.camera) @ se3.trans(
+                            float(rough[0]), float(rough[1]), 0.0
+                        )
+                        f = dataclasses.replace(
+                            f,
+                            q_camera=solve(
+                                robot,
+                                T_seen,
+                                s.camera,
+                                ctrl.joints(),
+                                f"the camera over {f.name!r}, moved over the dot cut by "
+                                "the image's border",
+                            ),
+                        )
+                        mover.go(f.q_camera, f"the camera over {f.name!r} (re-centred)")
+                        m = _find(
+                            camera.capture(), model, s, f, robot.fk_tcf(ctrl.joints(), s.camera)
+                        )
                 except CameraError as exc:
                     raise CalibrationError(
                         f"rigid_body: feature {f.name!r}: {exc}; nothing was changed"
@@ -228,6 +255,28 @@ def _predicted(
         else touch_off(robot, f.touch.tool, T_m_M, q_cam, f.name, f.touch.via)
     )
     return Feature(f.name, f.T_m_M, q_cam, guarded, f.via)
+
+
+#: a feature's partner is looked for where the database puts it, turned by up to the
+#: stage's `max_rotation` about the feature, and this much farther [m]
+PARTNER_MARGIN = 0.5e-3
+
+
+def _find(
+    image: np.ndarray, model: CameraModel, s: RigidSetup, f: Feature, T_m_v: np.ndarray
+) -> Any:
+    """The dot of feature `f` in `image` taken with the camera at `T_m_v` (nominal): the one
+    nearest the centre, or, with the nearest other feature of the setup in view too, the
+    one whose partner lies where that feature does (`find_dot_of_pair`)."""
+    others = [g for g in s.features if g.name != f.name]
+    if not others:
+        return find_dot_nearest(image, model.centre_px)
+    g = min(others, key=lambda g: float(np.linalg.norm(g.T_m_M[:3, 3] - f.T_m_M[:3, 3])))
+    d = se3.inv(T_m_v)[:3, :3] @ (g.T_m_M[:3, 3] - f.T_m_M[:3, 3])
+    x0, y0 = model.vision_to_pixel(0.0, 0.0)
+    x1, y1 = model.vision_to_pixel(float(d[0]), float(d[1]))
+    tol = (float(np.hypot(d[0], d[1])) * s.max_rotation + PARTNER_MARGIN) / model.pixel_size
+    return find_dot_of_pair(image, model.centre_px, (x1 - x0, y1 - y0), tol)
 
 
 __all__ = ["RigidBodyStage", "seen_through_map"]

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+import numpy as np
+
 from robline.errors import IKInputError, RobotModelError
 from robline.robot.ik.numeric import NumericIK
 from robline.robot.ik.scara import ScaraIK
@@ -17,10 +19,11 @@ from robline.robot.ik.ur import URIK
 from robline.robot.model import RobotModel
 
 
-def make_solver(robot: RobotModel, kind: str = "auto") -> IKSolver:
-    """The IK solver for `robot`: kind "auto" | "scara" | "ur" | "numeric"."""
+def make_solver(robot: RobotModel, kind: str = "auto", rest: np.ndarray | None = None) -> IKSolver:
+    """The IK solver for `robot`: kind "auto" | "scara" | "ur" | "numeric"; `rest` [rad | m]:
+    the posture a redundant arm's self-motion is resolved towards (the numeric solver's)."""
     if kind == "numeric":
-        return NumericIK(robot)
+        return NumericIK(robot, rest=rest)
     analytic: dict[str, Callable[[RobotModel], IKSolver]] = {"scara": ScaraIK, "ur": URIK}
     if kind in analytic:
         return analytic[kind](robot)
@@ -31,4 +34,4 @@ def make_solver(robot: RobotModel, kind: str = "auto") -> IKSolver:
             return cls(robot)
         except RobotModelError:
             continue
-    return NumericIK(robot)
+    return NumericIK(robot, rest=rest)

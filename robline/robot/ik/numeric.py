@@ -16,6 +16,20 @@ the 1e-9 m / 1e-9 rad contract (`CONVERGED` = 1e-10 on |e|). Joint limits are
 respected by an active set: joints whose step would cross a limit are clamped
 onto it, and the remaining joints re-solve for the rest of the error.
 
+A redundant arm (more joints than the pose's six) reaches a pose along a family of
+configurations (its self-motion), and which one the descent ends on depends on the seed:
+on the Panda two seeds 0.3 rad apart reach the same camera pose with configurations whose
+kinematic errors differ by 0.7 mm. A calibration measures the robot's error where it
+stood, so the same pose must be the same configuration. With a `rest` posture (the cell's
+`robot.home`), each converged solve therefore moves along the self-motion to the
+configuration nearest `rest` in every joint but the last (least squares in the joints,
+the pose held: the steps dq = J+ e + (I - J+ J) W (rest - q), W = diag(1, ..., 1, 0),
+`NULL_ITERATIONS` at most, until the self-motion's step falls below `NULL_CONVERGED`); a
+step that would cross a joint limit ends it where it is. The last joint turns the tool
+about the flange's axis: left free, a turn of the tool is taken by it alone, as on a
+six-axis arm, and the arm behind it stands as it stood (pulled towards `rest`, the
+Panda's four near-vertical axes share a tool's turn and the arm's errors change with it).
+
 An attempt starts at the seed (default: the middle of the joint ranges); when
 it stalls (|e|^2 fails to drop by 20 % for `STALL_ITERATIONS` iterations) or
 runs out of iterations, the next one starts from a configuration drawn
@@ -69,6 +83,10 @@ DAMPING_MIN = 1e-9
 IMPROVEMENT = 0.8
 #: an attempt is abandoned after this many iterations in a row without improvement
 STALL_ITERATIONS = 4
+#: the self-motion towards the rest posture of a redundant arm: at most this many steps,
+#: until the step along it is below this [rad]
+NULL_ITERATIONS = 50
+NULL_CONVERGED = 1e-10
 #: default budgets
 MAX_ITERATIONS = 100  # per attempt
 MAX_RESTARTS = 100  # attempts after the first
@@ -87,7 +105,9 @@ class NumericIK(IKSolver):
     `rng`: the only source of randomness: one seed is drawn from it here (None: seed 0),
     and every `solve` draws its restart configurations from a fresh Generator of that
     seed, so the same call gives the same result whatever was solved before. `max_iterations`
-    per attempt, `max_restarts` attempts after the first (from the seed).
+    per attempt, `max_restarts` attempts after the first (from the seed). `rest` [rad | m]:
+    the posture a redundant arm's self-motion is resolved towards (module docstring; None:
+    none, the configuration the descent ends on).
     `solve(T, seed)` returns the configuration the first converging attempt
     reaches: with a seed near a solution, the solution near the seed. The
     numeric solver cannot choose a branch: a `Configuration` with a field set
@@ -101,6 +121,7 @@ class NumericIK(IKSolver):
         rng: np.random.Generator | None = None,
         max_iterations: int = MAX_ITERATIONS,
         max_restarts: int = MAX_RESTARTS,
+        rest: np.ndarray | None = None,
     ) -> None:
         super().__init__(robot)
         model = robot.model
@@ -137,6 +158,12 @@ class NumericIK(IKSolver):
         self._A3 = np.empty((3, 3))
         self._diag3 = np.einsum("ii->i", self._A3)
         self._llt3 = eigenpy.LLT(3)
+        #: the rest posture of a redundant arm's self-motion (None: not resolved)
+        self.rest = (
+            None
+            if rest is None or self._n <= 6
+            else np.clip(np.array(rest, dtype=float).reshape(self._n), self._lo, self._hi)
+        )
 
     # ------------------------------------------------------------------ API
     def solve(
@@ -180,6 +207,8 @@ class NumericIK(IKSolver):
                 q = rng.uniform(self._draw_lo, self._draw_hi)
             q_end, its, e2, X = self._attempt(q, target)
             total += its
+            if X is not None and self.rest is not None:
+                q_end, X = self._to_rest(q_end, target, X)
             if X is not None:
                 pos = float(np.linalg.norm(X.translation))
                 ang = float(np.linalg.norm(pin.log3(X.rotation)))
@@ -244,6 +273,32 @@ class NumericIK(IKSolver):
                 qn = self._limited_step(q, qn, J, ev, lam)
             q = qn
         return best_q, self.max_iterations, best, None
+
+    def _to_rest(self, q: np.ndarray, target: pin.SE3, X: pin.SE3) -> tuple[np.ndarray, pin.SE3]:
+        """Move the converged `q` along the self-motion towards `rest`, the pose held
+        (module docstring); the configuration reached and its residual X."""
+        assert self.rest is not None
+        model, data, fid = self._model, self._data, self._fid
+        eye = np.eye(self._n)
+        w = np.ones(self._n)
+        w[-1] = 0.0  # the last joint turns the tool about the flange's axis: free
+        q_ok, X_ok = q, X
+        for _ in range(NULL_ITERATIONS):
+            J = pin.getFrameJacobian(model, data, fid, pin.LOCAL)
+            Jp = np.linalg.pinv(J)
+            null = (eye - Jp @ J) @ (w * (self.rest - q))
+            dq = Jp @ pin.log6(X).vector + null
+            qn = q + dq
+            if np.any(qn < self._lo) or np.any(qn > self._hi):
+                break  # a limit in the way: stay where the pose is held
+            pin.computeJointJacobians(model, data, qn)
+            Xn = pin.updateFramePlacement(model, data, fid).actInv(target)
+            q, X = qn, Xn
+            if float(np.linalg.norm(pin.log6(X).vector)) < CONVERGED:
+                q_ok, X_ok = q, X
+            if float(np.linalg.norm(null)) < NULL_CONVERGED:
+                break
+        return q_ok, X_ok
 
     def _limited_step(
         self, q: np.ndarray, qn: np.ndarray, J: np.ndarray, ev: np.ndarray, lam: float

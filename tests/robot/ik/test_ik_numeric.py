@@ -25,6 +25,8 @@ ANG_TOL = 1e-9
 MIN_SUCCESS = 0.995
 N_POSES = 1000
 SEED = 11
+#: the configurations of one pose from different seeds with a rest posture agree to [rad]
+SELF_MOTION_TOL = 1e-8
 #: how well the reported distance of an unreachable pose must match the true one [m]
 DISTANCE_TOL = 0.01
 
@@ -225,3 +227,29 @@ def test_malformed_input_is_an_ik_error_and_a_value_error(tcp: RobotModel) -> No
         make_solver(tcp, "magic")
     with pytest.raises(IKInputError, match=r"\(N, 4, 4\)"):  # not N silent failures
         NumericIK(tcp).solve_batch(np.zeros((2, 3, 3)))
+
+
+def test_a_rest_posture_makes_the_self_motion_a_function_of_the_pose() -> None:
+    """Seven joints, six constraints: without a rest posture the configuration the descent
+    ends on depends on the seed; with one, every seed near the arm's posture gives the same
+    configuration (the nearest to rest in all joints but the last), within the limits."""
+    robot = panda("panda_link8")
+    rest = np.radians([0.0, -30.0, 0.0, -120.0, 0.0, 90.0, 45.0])
+    free, held = NumericIK(robot), NumericIK(robot, rest=rest)
+    rng = np.random.default_rng(SEED)
+    for _ in range(5):
+        goal = robot.fk(rest + rng.normal(0.0, 0.2, 7))
+        seeds = [rest + rng.normal(0.0, 0.3, 7) for _ in range(4)]
+        qs = np.array([held.solve(goal, s).q for s in seeds])
+        assert np.ptp(qs, axis=0).max() < SELF_MOTION_TOL
+        for q in qs:
+            pos, ang = pose_error(robot.fk(q), goal)
+            assert pos < POS_TOL and ang < ANG_TOL and robot.within_limits(q)
+        # the nearest to rest along the self-motion: a step along it does not get nearer
+        q = qs[0]
+        others = np.array([free.solve(goal, s).q for s in seeds])
+        assert np.ptp(others, axis=0).max() > 100 * SELF_MOTION_TOL  # the seed decides
+        w = np.r_[np.ones(6), 0.0]
+        assert all(
+            np.sum(w * (q - rest) ** 2) <= np.sum(w * (o - rest) ** 2) + 1e-12 for o in others
+        )
