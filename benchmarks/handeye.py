@@ -1,6 +1,7 @@
 """Hand-eye benchmark: robline's camera TCF against OpenCV's `calibrateHandEye` (issue 4).
 
     .venv/bin/python benchmarks/handeye.py [--seeds 20] [--poses 12 30] [--jobs 2] [--quick]
+        [--robots SCARA UR5] [--tilted]
 
 The same simulated robot, robot noise, true camera and number N of robot poses for every
 method; each method gets its own images, made by its own camera model from the TRUE
@@ -19,8 +20,10 @@ The set-up:
 - The camera: the cell's camera tool, its TCF v on the object plane with Z along the view
   (`robline.sensors.camera`). The true TCF is the nominal one times a deviation drawn as
   the virtual cell draws a tool's: x, y within +-0.3 mm, z within +-0.2 mm, a turn about
-  Z within +-0.3 deg (uniform). Its Z stays parallel to the flange Z: robline's method
-  assumes that, and it is true here.
+  Z within +-0.3 deg (uniform). Its Z stays parallel to the flange Z (robline's paper method
+  assumes that), unless `--tilted`: then it is also tilted about its own X and Y, each
+  within +-0.3 deg (a camera mounted askew, as the cells' truth has it), which the paper
+  method cannot see and counts in its tilt and p100.
 - robline: orthographic images of a 0.5 mm-radius dot (the cell's `cal_dot`) rendered by
   `robline.sim.camera.render_dot` (300 x 240 px, 0.05 mm/px, blur 0.8 px, noise 2 grey
   levels, true pixel size = nominal), measured by `robline.sensors.camera.find_dot` and
@@ -31,6 +34,16 @@ The set-up:
   vertical (down) on both robots. Solved by `tcf_lsq.fit_camera_tcf` over all N and by
   `tcf_math.camera_tcf` per triple, averaged (the paper's way). Its z is GIVEN, the true
   one: in robline it comes from a touch-off, not from these images.
+- robline pose (the UR5; issue 15): the whole camera pose by
+  `robline.calibration.tcf.pose_fit` from N views of a pattern of three dots on the plate
+  (the cal dot and two more, 4 mm along the plate's X and 3 mm along its Y; the plate
+  turned 2 deg), tilted as OpenCV's views, the pattern's centroid up to 1.5 mm across and 5
+  mm along the view, each image rendered with the blur of the dot's depth (the cells'
+  depth of field 2 mm, 1 px/mm beyond); the readings weighted by their covariance (the
+  robot's repeatability shared by a view's dots, 0.02 px of centroid noise each). Its
+  origin along the view, which no reading shows, from the same N images: the first dot's
+  blur measure against its depth as the fit puts it is even about the object plane
+  (`symmetry_centre`, as `tcf_z`'s focus). Every component estimated.
 - OpenCV: a pinhole camera with its optical centre 100 mm behind the object plane on the
   view axis (camera frame c = v moved back by 100 mm), focal length 2000 px (0.05 mm/px
   at the object plane), principal point at the image centre, no distortion, the same
@@ -53,8 +66,9 @@ The set-up:
 Errors (estimate minus truth, in the flange frame e): x, y, z [mm]; theta [deg], the turn
 about Z (of the estimated X axis seen in the true XY plane); tilt [deg], the angle between
 the estimated and true Z axes; p100 [mm], the 3-D position error of the point 100 mm along
-the TCF's own X axis (where a theta error shows at a tool's reach). robline's tilt is 0 by
-its model and its z is given, so its p100 is its x, y and theta error alone. A method that
+the TCF's own X axis (where a theta error shows at a tool's reach). robline's paper method
+("lsq", "closed form") has a tilt of 0 by its model and its z given, so its p100 is its x,
+y and theta error alone (and the true tilt, with `--tilted`). A method that
 raises, or gives a non-finite answer, counts as failed for that seed.
 
 Seeds (numpy Generators only): `SeedSequence((seed, robot))` draws the true camera, shared
@@ -90,14 +104,17 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 from handeye_board import Chessboard, Pinhole, find_corners, render_board  # noqa: E402
 
 from robline.calibration.tcf.closed_form import camera_tcf, wrap  # noqa: E402
+from robline.calibration.tcf.focus import blur_measure, symmetry_centre  # noqa: E402
 from robline.calibration.tcf.lsq import fit_camera_tcf  # noqa: E402
+from robline.calibration.tcf.pose_fit import fit_camera_pose  # noqa: E402
+from robline.calibration.tcf.z_result import FOCUS_GRID  # noqa: E402
 from robline.cell.loader import load_cell  # noqa: E402
 from robline.errors import RoblineError  # noqa: E402
-from robline.geometry import DEG, MM, inv, pose, rot_x, rot_z, trans  # noqa: E402
+from robline.geometry import DEG, MM, inv, pose, rot_x, rot_y, rot_z, trans  # noqa: E402
 from robline.robot.ik import IKSolver, make_solver  # noqa: E402
 from robline.robot.model import RobotModel, load_robot  # noqa: E402
-from robline.sensors.camera import CameraModel, find_dot  # noqa: E402
-from robline.sim.camera import render_dot  # noqa: E402
+from robline.sensors.camera import CameraModel, find_dot, find_dot_near  # noqa: E402
+from robline.sim.camera import render_dot, render_dots  # noqa: E402
 from robline.sim.camera_sensor import camera_model  # noqa: E402
 from robline.sim.schema import NOISE_ARM  # noqa: E402
 from robline.sim.world import tree_poses  # noqa: E402
@@ -105,6 +122,22 @@ from robline.sim.world import tree_poses  # noqa: E402
 CELLS = {"SCARA": ROOT / "cells" / "scara_assembly.yaml", "UR5": ROOT / "cells" / "ur5_assembly.yaml"}
 REPEATABILITY = 0.025 * MM  #: +-band = 3 sigma per axis, both robots
 DEV_XY, DEV_Z, DEV_ANGLE = 0.3 * MM, 0.2 * MM, 0.3 * DEG  #: the true TCF's deviation, +-max
+DEV_TILT = 0.3 * DEG  #: and its tilts about its own X and Y, +-max (`--tilted`)
+TILTED = False  #: set by --tilted (fork: the workers see it)
+#: the virtual camera's defocus (the cells' simulation.camera): in focus within the depth of
+#: field, then this much more blur per mm (the pose views reach 5 mm along the view)
+DEPTH_OF_FIELD, DEFOCUS_PX_PER_MM = 2.0 * MM, 1.0
+#: robline's pose views (six-axis arms): the dot up to this far across the view from the
+#: object-plane point (for the turn) and along it (for the tilts and the focus) [m]
+POSE_ACROSS, POSE_ALONG = 1.5 * MM, 5.0 * MM
+#: robline's dot pattern on the plate for the whole pose: three dots, 4 mm along its X and
+#: 3 mm along its Y from the first (the cal dot), the plate turned 2 deg [m]; the views are
+#: centred on the pattern's centroid
+PATTERN = np.array([[0.0, 0.0, 0.0], [4.0, 0.0, 0.0], [0.0, 3.0, 0.0]]) * MM
+PATTERN_TURN = 2.0 * DEG
+#: a dot centroid's own noise for the pose fit's weights [px] (measured here: 0.007 px RMS;
+#: taken 3x larger, as a stage would without measuring it)
+CENTROID_PX = 0.02
 # image formation (the cells' simulation.camera defaults)
 BLUR_PX, NOISE_GREY, DARK, LIGHT = 0.8, 2.0, 40.0, 200.0
 DOT_RADIUS = 0.5 * MM
@@ -126,7 +159,8 @@ OPENCV_METHODS = {"TSAI": cv2.CALIB_HAND_EYE_TSAI, "PARK": cv2.CALIB_HAND_EYE_PA
 #: (in metres its z is off by ~7 mm on the UR5), DANIILIDIS somewhat better in metres
 OPENCV_UNITS = {"TSAI": MM, "PARK": MM, "HORAUD": MM, "ANDREFF": MM, "DANIILIDIS": 1.0}
 POINT_V = np.array([100 * MM, 0.0, 0.0, 1.0])  #: the p100 point, in the TCF frame v
-METHODS = ("robline lsq", "robline closed form", *(f"OpenCV {m}" for m in OPENCV_METHODS))
+METHODS = ("robline pose", "robline lsq", "robline closed form",
+           *(f"OpenCV {m}" for m in OPENCV_METHODS))
 COLUMNS = ("x", "y", "z", "theta", "tilt", "p100")
 #: R2 low-discrepancy sequence (Roberts): well-spread directions without a pattern
 _R2 = (1 / 1.32471795724474602596, 1 / 1.32471795724474602596 ** 2)
@@ -164,10 +198,17 @@ def load_setup(name: str) -> Setup:
 
 
 def true_camera(setup: Setup, rng: np.random.Generator) -> np.ndarray:
-    """The true `T_e_v`: the nominal times (dx, dy, dz, turn about Z), uniform within +-max."""
+    """The true `T_e_v`: the nominal times (dx, dy, dz, turn about Z), uniform within +-max,
+    then (with `TILTED`) tilted about its own X and Y, each uniform within +-`DEV_TILT` (a
+    camera mounted askew, as the cells' `tools.tilt_max`), drawn after the others so the
+    untilted truth of a seed stays what it was."""
     u = rng.uniform(-1.0, 1.0, size=4)
-    return setup.T_e_v @ pose(rot_z(u[3] * DEV_ANGLE), (u[0] * DEV_XY, u[1] * DEV_XY,
-                                                        u[2] * DEV_Z))
+    T = setup.T_e_v @ pose(rot_z(u[3] * DEV_ANGLE), (u[0] * DEV_XY, u[1] * DEV_XY,
+                                                     u[2] * DEV_Z))
+    tilt = rng.uniform(-1.0, 1.0, size=2) * DEV_TILT
+    if TILTED:
+        T = T @ pose(rot_x(tilt[0]) @ rot_y(tilt[1]), (0.0, 0.0, 0.0))
+    return T
 
 
 def noisy(T: np.ndarray, rng: np.random.Generator) -> np.ndarray:
@@ -256,6 +297,24 @@ def ur5_opencv_design(s: Setup, n: int) -> list[np.ndarray]:
     return out
 
 
+def ur5_pose_design(s: Setup, n: int, centre: np.ndarray) -> list[np.ndarray]:
+    """robline's views for the whole pose: the camera tilted 20-30 deg about horizontal axes
+    in spread directions and turned about its view by spread angles (as OpenCV's), the dot
+    up to `POSE_ACROSS` across the view and `POSE_ALONG` along it (R2-spread). Commanded
+    flange poses."""
+    out = []
+    for i in range(n):
+        a, b = (0.25 + i * _R2[0]) % 1.0, (0.75 + i * _R2[1]) % 1.0
+        phi = 2 * math.pi * a
+        tilt = pin.exp3(np.array([math.cos(phi), math.sin(phi), 0.0]) * UR5_TILTS[i % 3])
+        R = tilt @ down(2 * math.pi * b)
+        r = POSE_ACROSS * math.sqrt((0.5 + i * _R2[1]) % 1.0)
+        off = np.array([r * math.cos(2 * math.pi * b), r * math.sin(2 * math.pi * b),
+                        POSE_ALONG * (2 * ((a + b) % 1.0) - 1)])
+        out.append(flange_for(pose(R, centre - R @ off), s.T_e_v))
+    return out
+
+
 # --------------------------------------------------------------------------- methods
 
 
@@ -296,6 +355,57 @@ def run_robline(s: Setup, T_e_v_true: np.ndarray, n: int, rng_robot: np.random.G
 
     out["robline closed form"] = _guard(closed_form)
     return out
+
+
+def run_robline_pose(s: Setup, T_e_v_true: np.ndarray, n: int, rng_robot: np.random.Generator,
+                     rng_image: np.random.Generator, sensing: Sensing) -> dict[str, np.ndarray | None]:
+    """robline's whole camera pose (`robline.calibration.tcf.pose_fit`) from N tilted views
+    of the dot, each rendered with the blur of the dot's depth along the view; its origin
+    along the view (which no reading shows) from the same N images: the blur measure
+    against the dot's depth as the fit puts it is even about the object plane
+    (`symmetry_centre`, as `tcf_z`'s focus scan)."""
+    T_m_p = pose(rot_z(PATTERN_TURN), s.dot_m)  # the plate as it lies (a dot at its origin)
+    dots_m = [T_m_p[:3, :3] @ P + s.dot_m for P in PATTERN]
+    reported = reach(s, ur5_pose_design(s, n, s.dot_m + PATTERN.mean(axis=0)))
+    r_px = DOT_RADIUS / s.model.pixel_size
+    dots_v, blur = [], []
+    for T in reported:
+        T_v_m = inv(noisy(T, rng_robot) @ T_e_v_true)
+        p_v = [T_v_m @ np.append(d, 1.0) for d in dots_m]
+        true_px = [s.model.vision_to_pixel(p[0], p[1]) for p in p_v]
+        defocus = DEFOCUS_PX_PER_MM * max(0.0, abs(p_v[0][2]) - DEPTH_OF_FIELD) / MM
+        img = render_dots(true_px, r_px, s.model.image_size, rng=rng_image,
+                          blur_sigma_px=math.hypot(BLUR_PX, defocus), background=DARK,
+                          foreground=LIGHT, noise_sigma=NOISE_GREY)
+        # each dot where the database and the reported pose put it (the plate untouched)
+        nominal = inv(T @ s.T_e_v)
+        view, found = [], []
+        for d, px in zip(dots_m, true_px):
+            q = nominal @ np.append(d, 1.0)
+            guess = s.model.vision_to_pixel(q[0], q[1])
+            dot = find_dot_near(img, guess, 25)
+            sensing.errors_px.append(np.subtract(dot.xy_px, px)[None, :])
+            view.append(s.model.measure(dot))
+            found.append(dot.xy_px)
+        dots_v.append(view)
+        x0, y0 = (round(v) for v in found[0])  # the first dot's blur, in a window of its own
+        blur.append(blur_measure(img[max(0, y0 - 25):y0 + 26, max(0, x0 - 25):x0 + 26]))
+
+    def solve() -> np.ndarray:
+        own = CENTROID_PX * s.model.pixel_size
+        fit = fit_camera_pose(reported, dots_v, s.T_e_v, trans(*s.dot_m), PATTERN,
+                              noise=(REPEATABILITY / 3.0, own))
+        T = fit.T_e_v
+        depth = [float((inv(Tk @ T) @ np.append(fit.dot_m, 1.0))[2]) for Tk in reported]
+        curve = blur
+        order = np.argsort(depth)
+        centre, _ = symmetry_centre(np.asarray(depth)[order], np.asarray(curve)[order],
+                                    FOCUS_GRID)
+        out = T.copy()  # the object plane is where the dot is sharpest: centre along Z_v
+        out[:3, 3] = T[:3, 3] + centre * T[:3, 2]
+        return out
+
+    return {"robline pose": _guard(solve) if s.name != "SCARA" else None}
 
 
 def run_opencv(s: Setup, T_e_v_true: np.ndarray, n: int, rng_robot: np.random.Generator,
@@ -384,10 +494,11 @@ def run_one(job: tuple[str, int, int]) -> Result:
     s = _SETUPS[robot]
     key = (seed, list(CELLS).index(robot))
     T_true = true_camera(s, np.random.default_rng(np.random.SeedSequence(key)))
-    streams = [np.random.default_rng(c) for c in np.random.SeedSequence((*key, n)).spawn(4)]
+    streams = [np.random.default_rng(c) for c in np.random.SeedSequence((*key, n)).spawn(6)]
     dots, boards = Sensing(), Sensing()
     est = run_robline(s, T_true, n, streams[0], streams[1], dots)
     est |= run_opencv(s, T_true, n, streams[2], streams[3], boards)
+    est |= run_robline_pose(s, T_true, n, streams[4], streams[5], Sensing())
     errs = {m: (None if est.get(m) is None else errors(est[m], T_true)) for m in METHODS}
     return Result(robot, n, seed, errs, dots, boards, time.perf_counter() - t0)
 
@@ -426,7 +537,7 @@ def table(results: list[Result]) -> list[str]:
                 good = [r.errors[m] for r in rs if r.errors[m] is not None]
                 row = [robot, str(n), m, f"{len(good)}/{len(rs)}"]
                 for c in COLUMNS:
-                    if m.startswith("robline") and c in ("z", "tilt"):
+                    if m in ("robline lsq", "robline closed form") and c in ("z", "tilt"):
                         row.append("given" if c == "z" else "0 (model)")
                     elif good:
                         vals = [e[c] for e in good]
@@ -475,7 +586,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1),
                     help="worker processes (default 2)")
     ap.add_argument("--quick", action="store_true", help="4 seeds, N = 12 only")
+    ap.add_argument("--tilted", action="store_true",
+                    help="the true camera also tilted (each of X, Y within +-0.3 deg)")
     args = ap.parse_args(argv)
+    global TILTED
+    TILTED = args.tilted
     if args.quick:
         args.seeds, args.poses = 4, [12]
     if any(n < 3 or n % 3 for n in args.poses):
@@ -494,7 +609,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"{args.seeds} seeds x N = {' and '.join(map(str, args.poses))} poses per robot; "
           f"robot noise sigma {REPEATABILITY / 3 / MM * 1e3:.2f} um per axis, "
           f"{REPEATABILITY / 3 / NOISE_ARM * 1e6:.1f} urad per axis; true camera TCF off by "
-          f"+-{DEV_XY / MM:g} mm, +-{DEV_Z / MM:g} mm in z, +-{DEV_ANGLE / DEG:g} deg")
+          f"+-{DEV_XY / MM:g} mm, +-{DEV_Z / MM:g} mm in z, +-{DEV_ANGLE / DEG:g} deg"
+          + (f", tilted +-{DEV_TILT / DEG:g} deg about X and Y" if TILTED else ", not tilted"))
     print("errors |estimate - truth|: median / worst over the seeds; p100: the point 100 mm "
           "along the TCF's X; ok: seeds with an answer\n")
     print("\n".join(table(results)))

@@ -53,8 +53,8 @@ steps:
   - pick: {part: cylinder3, grip: cylinder3_grip, approach: 30, retract: 30, speed: 20 mm/s}
   - place: {part: cylinder3, at: hole3, approach: 30, retract: 30, speed: 10 mm/s, dwell: 0.3}
 
-  # the Panda's joint moves between the boards swing low: the blocks come down from 40 mm,
-  # clear of the parts already in their holes (the cylinder stands 20 mm tall)
+  # a seven-axis arm's joint moves between the boards swing low: the blocks come down from
+  # 40 mm, clear of the parts already in their holes (the cylinder stands 20 mm tall)
   - pick: {part: block4, approach: 40, retract: 40}
   - place: {part: block4, at: hole4, approach: 40, retract: 40}
 

@@ -51,13 +51,15 @@ steps:
   - pick: {part: cylinder3, grip: cylinder3_grip, approach: 30, retract: 30, speed: 20 mm/s}
   - place: {part: cylinder3, at: hole3, approach: 30, retract: 30, speed: 10 mm/s, dwell: 0.3}
 
-  - pick: block4
-  - place: {part: block4, at: hole4}
+  # a six-axis arm's joint moves between the boards swing low: the blocks come down from
+  # 40 mm, clear of the parts already in their holes (the cylinder stands 20 mm tall)
+  - pick: {part: block4, approach: 40, retract: 40}
+  - place: {part: block4, at: hole4, approach: 40, retract: 40}
 
-  - pick: block5
-  - place: {part: block5, at: hole5}  # hole5 is turned 45 deg
+  - pick: {part: block5, approach: 40, retract: 40}
+  - place: {part: block5, at: hole5, approach: 40, retract: 40}  # hole5 is turned 45 deg
 
-  - pick: block6
-  - place: {part: block6, at: hole6, speed: 20 mm/s}   # tolerance 0.0508 mm
+  - pick: {part: block6, approach: 40, retract: 40}
+  - place: {part: block6, at: hole6, approach: 40, retract: 40, speed: 20 mm/s}   # tolerance 0.0508 mm
 
   - home

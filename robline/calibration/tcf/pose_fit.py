@@ -1,0 +1,229 @@
+"""The camera's TCF as a whole pose, from a dot, or a small dot pattern, seen in tilted
+views (a six-axis arm).
+
+The paper's camera TCF (eqs. 5-11, `robline.calibration.tcf.lsq`) is x, y and the yaw
+theta of a camera whose view is parallel to the flange's Z: a SCARA turns only about the
+vertical, so that is all it can observe. An arm that tilts the camera sees its optical
+axis's own tilt too. Model (frames as the paper's: m the robot base, e the flange, v the
+camera's vision frame, origin on the object plane, Z along the view): view k has the
+reported flange T_m_e,k = (R_k, p_k), the camera T_e_v = (R, t), a pattern of dots at
+T_m_p = (Rp, d) whose dot j lies at P_j in it (one dot: P = 0); the camera is
+orthographic, so it reads each dot's position across its view,
+
+    (X_kj, Y_kj) = [R^T (R_k^T (d + Rp P_j - p_k) - t)]_xy,                         (P1)
+
+and nothing of where a dot lies along the view. Unknowns: R (three angles, as
+exp([w]) R0), t's two components across the view (t = t0 + R (a, b, 0)), the pattern's
+origin d (3) and, with two dots or more, its rotation Rp (3): 8 or 11, two equations per
+dot and view. t's component along the view is not in (P1) (moving the camera along its
+own axis moves no reading): it is the focus's (`tcf_z`, or the blur of these very views
+against their depth), given here as `t0`'s. Which views see what: turns about the view
+axis with the dot off the image centre give x, y and theta (the paper's; with one dot,
+theta only through the offsets, a few mm: the robot's repeatability over that lever); a
+pattern's dots in one image give the image's turn directly, to the dots' centroid noise
+over their spacing; views tilted about two horizontal axes give the tilts (a tilt tau of
+the optical axis moves the reading of a dot at depth h along the view by h tau); without
+tilted views the tilts are not determined and the fit refuses (`check_rank`).
+
+The fit is Gauss-Newton on (P1) over every view, started from the database's camera and
+pattern, with the exact Jacobian (the rotations re-centred at each step), and standard
+uncertainties from the Jacobian and the residual variance. Units [m], [rad].
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from robline.calibration.tcf.lsq import check_rank
+from robline.errors import CalibrationError
+from robline.tolerances import TCF_FIT_STEP_TOL
+
+MAX_ITERATIONS = 30
+NAMES = (
+    "tilt about X",
+    "tilt about Y",
+    "theta",
+    "x",
+    "y",
+    "pattern roll",
+    "pattern pitch",
+    "pattern yaw",
+    "dot x",
+    "dot y",
+    "dot z",
+)
+
+
+@dataclass(frozen=True)
+class CameraPoseFit:
+    """The camera TCF as a pose: `T_e_v` (4x4) [m], the (first) dot `dot_m` in m [m] and the
+    pattern's pose `T_m_pattern`, the RMS residual per reading component [m], the
+    `covariance` of the fitted unknowns (w_x, w_y, w_z, a, b, [the pattern's rotation,] d)
+    [rad², m²] (w a rotation of the fitted camera in the flange frame e, a, b the origin's
+    shift across the view), standard uncertainties: `std_xy` (x, y of the origin in e) [m],
+    `std_theta` (about the view axis) [rad], `std_tilt` (the view axis's direction, its
+    larger axis) [rad]; `n` views, `iterations` run."""
+
+    T_e_v: np.ndarray
+    dot_m: np.ndarray
+    T_m_pattern: np.ndarray
+    residual_rms: float
+    covariance: np.ndarray
+    std_xy: tuple[float, float]
+    std_theta: float
+    std_tilt: float
+    n: int
+    iterations: int
+
+
+def _residuals_and_jacobian(
+    R: np.ndarray,
+    ab: np.ndarray,
+    Rp: np.ndarray,
+    d: np.ndarray,
+    t0: np.ndarray,
+    R_k: np.ndarray,
+    p_k: np.ndarray,
+    P: np.ndarray,
+    seen: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """(P1)'s predicted minus seen readings, (N * M * 2,) [m], at the camera rotation `R`,
+    the origin's shift `ab` across the view, and the pattern (rotation `Rp`, origin `d` in
+    m, its M dots at `P` (M, 3) in its own frame), and their Jacobian in rotations
+    exp([delta]) R (delta in e), `ab`, exp([delta_p]) Rp (in m) and `d`. With t = t0 + R (a,
+    b, 0), (P1) of dot j is R^T (u_kj - t0) - (a, b), u_kj = R_k^T (d + Rp P_j - p_k):
+    d/d delta = R^T [u_kj - t0]x, d/d(a, b) = -I, d/d delta_p = -R^T R_k^T [Rp P_j]x,
+    d/dd = R^T R_k^T."""
+    n, m = len(p_k), len(P)
+    q = P @ Rp.T  # (M, 3): Rp P_j in m
+    pts = d[None, None, :] + q[None, :, :] - p_k[:, None, :]  # (N, M, 3)
+    u = np.einsum("kji,kmj->kmi", R_k, pts) - t0  # R_k^T (...) - t0, in e
+    pred = u @ R  # rows R^T u
+    r = (pred[..., :2] - ab[None, None, :] - seen).reshape(-1)
+
+    def skew(v: np.ndarray) -> np.ndarray:
+        S = np.zeros((*v.shape[:-1], 3, 3))
+        S[..., 0, 1], S[..., 0, 2], S[..., 1, 2] = -v[..., 2], v[..., 1], -v[..., 0]
+        S[..., 1, 0], S[..., 2, 0], S[..., 2, 1] = v[..., 2], -v[..., 1], v[..., 0]
+        return S
+
+    A = np.einsum("ji,kjl->kil", R, R_k.transpose(0, 2, 1))  # R^T R_k^T, (N, 3, 3)
+    J = np.zeros((n, m, 2, 11))
+    J[..., :3] = np.einsum("ji,kmjl->kmil", R, skew(u))[..., :2, :]
+    J[..., 0, 3] = -1.0
+    J[..., 1, 4] = -1.0
+    J[..., 5:8] = -np.einsum("kij,mjl->kmil", A, skew(q))[..., :2, :]
+    J[..., 8:] = np.broadcast_to(A[:, None, :2, :], (n, m, 2, 3))
+    return r, J.reshape(n * m * 2, 11)
+
+
+def _whitening(m: int, noise: tuple[float, float] | None) -> np.ndarray | None:
+    """W with W^T W = Sigma^-1 (up to scale) for a view's 2M readings, Sigma = shared^2
+    (1 1^T (x) I2) + own^2 I (None without `noise`, or with one dot)."""
+    if noise is None or m < 2:
+        return None
+    shared, own = noise
+    if own <= 0.0:
+        raise CalibrationError("camera pose: a dot's own noise must be positive")
+    S = shared**2 * np.kron(np.ones((m, m)), np.eye(2)) + own**2 * np.eye(2 * m)
+    L = np.linalg.cholesky(np.linalg.inv(S))
+    W: np.ndarray = L.T * own  # scaled: a dot's own error keeps its unit
+    return W
+
+
+def fit_camera_pose(
+    T_m_e: Sequence[np.ndarray],
+    dots_v: Sequence[Sequence[tuple[float, float]]],
+    T_e_v0: np.ndarray,
+    T_m_p0: np.ndarray,
+    pattern: np.ndarray | None = None,
+    noise: tuple[float, float] | None = None,
+) -> CameraPoseFit:
+    """Fit (P1) to the reported flange poses `T_m_e` (4x4, m) and each view's readings
+    `dots_v` ((X, Y) in v [m] of each dot of the pattern, in the pattern's order) from the
+    camera `T_e_v0` and the pattern's pose `T_m_p0` (4x4, m) [m] (the database's;
+    `T_e_v0`'s origin along its view is kept). `pattern` (M, 3): the dots in the pattern's
+    frame [m] (None: one dot at its origin; the pattern's rotation is then not fitted).
+    `noise` (shared, per dot) [m]: the standard deviation of a view's error common to its
+    dots (the robot's repeatability) and of each dot's own (its centroid's): the readings
+    are then weighted by their covariance, so that the dots' differences, which the robot's
+    error leaves alone, count as much as they know (None: equal weights).
+    CalibrationError if the views do not determine every unknown (named) or the fit does
+    not converge."""
+    P = np.zeros((1, 3)) if pattern is None else np.asarray(pattern, dtype=float).reshape(-1, 3)
+    n, m = len(T_m_e), len(P)
+    seen = np.asarray(dots_v, dtype=float)
+    if n != len(dots_v) or seen.size != 2 * n * m or n < 4:
+        raise CalibrationError(
+            f"camera pose: {n} views, {len(dots_v)} sets of readings of {m} dot(s); the fit "
+            "needs every dot in every view, and at least 4 views"
+        )
+    seen = seen.reshape(n, m, 2)
+    R_k = np.array([np.asarray(T)[:3, :3] for T in T_m_e])
+    p_k = np.array([np.asarray(T)[:3, 3] for T in T_m_e])
+    R, t0 = np.asarray(T_e_v0)[:3, :3].copy(), np.asarray(T_e_v0)[:3, 3]
+    Rp, d = np.asarray(T_m_p0)[:3, :3].copy(), np.asarray(T_m_p0)[:3, 3].copy()
+    ab = np.zeros(2)
+    keep = list(range(5)) + ([5, 6, 7] if m > 1 else []) + [8, 9, 10]
+    names = [NAMES[i] for i in keep]
+    W = _whitening(m, noise)
+
+    def residuals_and_jacobian() -> tuple[np.ndarray, np.ndarray]:
+        r, J = _residuals_and_jacobian(R, ab, Rp, d, t0, R_k, p_k, P, seen)
+        if W is None:
+            return r, J
+        rw = np.einsum("ij,kj->ki", W, r.reshape(n, 2 * m)).reshape(-1)
+        Jw = np.einsum("ij,kjl->kil", W, J.reshape(n, 2 * m, 11)).reshape(-1, 11)
+        return rw, Jw
+
+    r, J = residuals_and_jacobian()
+    check_rank(J[:, keep], names)
+    its = 0
+    while True:
+        its += 1
+        step = np.zeros(11)
+        step[keep] = np.linalg.lstsq(J[:, keep], -r, rcond=None)[0]
+        R = pin.exp3(step[:3]) @ R
+        Rp = pin.exp3(step[5:8]) @ Rp
+        ab, d = ab + step[3:5], d + step[8:]
+        r, J = residuals_and_jacobian()
+        if float(np.max(np.abs(step))) < TCF_FIT_STEP_TOL:
+            break
+        if its >= MAX_ITERATIONS:
+            raise CalibrationError(
+                f"camera pose: the fit did not converge in {MAX_ITERATIONS} iterations; the "
+                "views may be too few or the readings of other dots"
+            )
+    Jk = J[:, keep]
+    dof = max(1, len(r) - len(keep))
+    cov = float(r @ r) / dof * np.linalg.inv(Jk.T @ Jk)
+    if W is not None:  # the residual in metres, not whitened
+        r = _residuals_and_jacobian(R, ab, Rp, d, t0, R_k, p_k, P, seen)[0]
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = R, t0 + R @ np.array([ab[0], ab[1], 0.0])
+    A = R[:2, :2]  # the origin's x, y in e move by R (da, db, 0)
+    cov_xy = A @ cov[3:5, 3:5] @ A.T
+    cov_w = cov[:3, :3]  # the rotation's, in e: about the view axis R's Z, the tilts across
+    tilts = [float(R[:, i] @ cov_w @ R[:, i]) for i in (0, 1)]
+    T_m_p = np.eye(4)
+    T_m_p[:3, :3], T_m_p[:3, 3] = Rp, d
+    return CameraPoseFit(
+        T_e_v=T,
+        dot_m=d.copy(),
+        T_m_pattern=T_m_p,
+        residual_rms=math.sqrt(float(r @ r) / len(r)),
+        covariance=cov,
+        std_xy=(math.sqrt(max(0.0, cov_xy[0, 0])), math.sqrt(max(0.0, cov_xy[1, 1]))),
+        std_theta=math.sqrt(max(0.0, float(R[:, 2] @ cov_w @ R[:, 2]))),
+        std_tilt=math.sqrt(max(0.0, *tilts)),
+        n=n,
+        iterations=its,
+    )
+
+
+__all__ = ["CameraPoseFit", "fit_camera_pose"]
