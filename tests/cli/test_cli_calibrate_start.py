@@ -54,3 +54,27 @@ def test_a_stage_starts_where_it_is_told(tmp_path, capsys) -> None:
     assert main([*args, "--from", "cal_dot"]) == 0
     assert main([*args, "--from", "nowhere"]) == 2
     assert "--from nowhere:" in capsys.readouterr().err
+
+
+#: UR5 cells whose robot stands far enough off that a stage's first image cuts the dot
+#: (seed 1040: tcf_z's focus scan and camera_tcf's locate) or misses it (seed 1007: the
+#: part board's second feature, 7 mm off): each stage moves over where it saw the dot
+FAR_OFF = {
+    1040: [["tcf_z"], ["camera_tcf", "-o", "repeats=3", "-o", "extra=20"]],
+    1007: [
+        ["tcf_z"],
+        ["camera_tcf", "-o", "repeats=3", "-o", "extra=20"],
+        ["local_map", "-o", "region=p_region", "-o", "repeats=1"],
+    ],
+}
+
+
+@pytest.mark.parametrize("seed", sorted(FAR_OFF))
+def test_a_robot_far_off_finds_the_dot_again(tmp_path, capsys, seed) -> None:
+    db = fresh(tmp_path, "ur5")
+    for args in FAR_OFF[seed]:
+        capsys.readouterr()
+        code = main(["calibrate", *args, "--db", str(db), "--seed", str(seed)])
+        assert code == 0, capsys.readouterr()
+    with CellDatabase.open(db) as d:
+        assert d.head() == 1 + len(FAR_OFF[seed])

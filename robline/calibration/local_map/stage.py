@@ -23,7 +23,13 @@ from robline.calibration.local_map.looks import ik, offset_look, route
 from robline.calibration.local_map.plan import STAGE, MapSetup, plan_map
 from robline.calibration.local_map.result import MapReading, map_correction
 from robline.calibration.moves import APPROACH, Mover
-from robline.errors import CalibrationError, CameraError, DotAtBorderError, RoblineError
+from robline.errors import (
+    CalibrationError,
+    CameraError,
+    DotAtBorderError,
+    DotNotFoundError,
+    RoblineError,
+)
 from robline.geometry import se3
 from robline.plan.targets import lift
 from robline.sensors.camera import DotMeasurement, find_dot_nearest
@@ -70,6 +76,7 @@ class LocalMapStage(CalibrationStage):
         readings: list[MapReading] = []
         flange: list[np.ndarray] = []  # the nominal T_m_e at each reading [m]
         first: dict[tuple[str, float], tuple[float, float]] = {}  # the first sweep's dot
+        seen_m: np.ndarray | None = None  # the last first look's dot off its centre, in m [m]
         q_prev, T_prev = s.q_approach, lift(s.looks[0].T_m_v, APPROACH)
         for k in s.looks:
             what = f"the camera over {k.feature!r} at {math.degrees(k.turn):g} deg"
@@ -141,6 +148,41 @@ class LocalMapStage(CalibrationStage):
                     )
                     q_prev, T_prev = q_look, T_look
                     m = _dot(camera, s, offset)
+                except DotNotFoundError:
+                    if seen_m is None or shift != (0.0, 0.0):
+                        raise
+                    # the robot farther off than the view is wide (an unmapped six-axis arm,
+                    # 5-6 mm): where the last look saw its dot off the centre, turned into
+                    # this look's axes (the robot's error changes slowly over a board)
+                    d = T_look[:3, :3].T @ seen_m
+                    shift = (float(d[0]), float(d[1]))
+                    T_look = T_look @ se3.trans(shift[0], shift[1], 0.0)
+                    q_look = ik(
+                        robot,
+                        T_look,
+                        s.camera,
+                        q_look,
+                        s.configuration,
+                        f"{what}, moved where the last look saw its dot",
+                    )[0]
+                    _go(
+                        mover,
+                        route(
+                            context,
+                            q_prev,
+                            T_prev,
+                            k,
+                            q_look,
+                            T_look,
+                            s.camera,
+                            s.configuration,
+                            s.speed,
+                        ),
+                        q_look,
+                        f"{what}, moved where the last look saw its dot",
+                    )
+                    q_prev, T_prev = q_look, T_look
+                    m = _dot(camera, s, offset)
             except RoblineError as exc:
                 mover.go(s.q_retract, "the retract")
                 raise CalibrationError(
@@ -150,6 +192,10 @@ class LocalMapStage(CalibrationStage):
                 ) from exc
             q = ctrl.joints()
             v = s.model.pixel_to_vision(m.x_px, m.y_px)
+            if k.repeat == 0 and k.depth == 0.0:  # a first look, where the database has it
+                seen_m = T_look[:3, :3] @ np.array(
+                    [float(v[0]) + shift[0] - offset[0], float(v[1]) + shift[1] - offset[1], 0.0]
+                )
             # where the first sweep saw the dot, from the look as planned (re-centring's base)
             first.setdefault((k.feature, k.turn), (float(v[0]) + shift[0], float(v[1]) + shift[1]))
             readings.append(

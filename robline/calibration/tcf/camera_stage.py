@@ -60,7 +60,7 @@ from robline.calibration.tcf.camera_result import (
     camera_correction,
 )
 from robline.calibration.tcf.closed_form import MAX_TILT, MIN_MOVE, MIN_ROTATION, check_triple
-from robline.errors import CalibrationError, CameraError
+from robline.errors import CalibrationError, CameraError, DotAtBorderError
 from robline.geometry import se3
 from robline.plan.targets import lift, tcf_on_target
 from robline.sensors.camera import CameraModel, find_dot
@@ -320,7 +320,22 @@ class CameraTcfStage(CalibrationStage):
         first = setup
         mover.go(setup.q_approach, "the approach above the dot")
         mover.go(setup.configs[0].q, "the camera over the dot")
-        q0, T0, v0 = look("locate")
+        try:
+            q0, T0, v0 = look("locate")
+        except CalibrationError as exc:
+            cut = exc.__cause__
+            if not isinstance(cut, DotAtBorderError):
+                raise
+            # the robot a few mm off (straight after db init on a six-axis arm): over the
+            # dot's rough centre, and locate it again
+            x, y = setup.model.pixel_to_vision(*cut.centre_px)
+            q_cut = ctrl.joints()
+            p = robot.robot.fk(q_cut) @ setup.T_e_v @ np.array([x, y, 0.0, 1.0])
+            over = StageContext(context.db, robot, ctrl, q_cut, context.check_path)
+            again = plan_camera(options, over, (float(p[0]), float(p[1])))
+            check_chain(over, [(again.configs[0].q, "the camera over the dot")], setup.speed)
+            mover.go(again.configs[0].q, "the camera over the dot (re-centred)")
+            q0, T0, v0 = look("locate")
         p = T0 @ setup.T_e_v @ np.array([v0[0], v0[1], 0.0, 1.0])
         located = StageContext(context.db, robot, ctrl, q0, context.check_path)
         try:

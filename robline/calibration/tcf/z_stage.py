@@ -47,9 +47,10 @@ from robline.calibration.options import StageOptions
 from robline.calibration.tcf.camera_stage import previous_dot
 from robline.calibration.tcf.focus import blur_measure
 from robline.calibration.tcf.z_result import ZSetup, z_correction
-from robline.errors import CalibrationError, RoblineError
+from robline.errors import CalibrationError, DotAtBorderError, RoblineError
 from robline.geometry import se3
 from robline.plan.targets import lift, tcf_on_target
+from robline.sensors.camera import CameraModel
 from robline.trajectory.line import plan_line_move
 
 OPTIONS = (
@@ -271,18 +272,51 @@ class TcfZStage(CalibrationStage):
         s = centred_scan(s, context, heights)
         curve: list[float] = []
         capture = 0.0
-        for q in s.focus_q:  # planned only with a camera
+        recentred = False
+        i = 0
+        while i < len(s.focus_q):  # planned only with a camera
             assert cam is not None
-            mover.go(q, "a focus height")
+            mover.go(s.focus_q[i], "a focus height")
             t0 = time.perf_counter()
             image = cam.capture()
             capture += time.perf_counter() - t0
-            curve.append(blur_measure(image))
+            try:
+                curve.append(blur_measure(image))
+            except CalibrationError as exc:
+                cut = exc.__cause__
+                if recentred or not isinstance(cut, DotAtBorderError):
+                    raise
+                # the robot a few mm off (straight after db init on a six-axis arm): the
+                # scan again, over the dot's rough centre (its blur does not depend on where
+                # in the image it is)
+                s = _recentred(s, context, cut, ctrl.joints())
+                recentred, curve, i = True, [], 0
+                continue
+            i += 1
         if s.touch:
             mover.go(s.q_retract, "the retract")
         return z_correction(
             s, context, heights, curve, mover.motion_time, time.perf_counter() - t_start - capture
         )
+
+
+def _recentred(s: ZSetup, context: StageContext, cut: DotAtBorderError, q: np.ndarray) -> ZSetup:
+    """The focus scan moved across, in the camera's axes, to where an image cut the dot
+    (its rough centre), planned and checked from the joints `q` the robot is at."""
+    assert s.camera is not None and s.T_focus is not None
+    robot = context.robot
+    model = CameraModel.from_tool(robot.tools[s.camera].params)
+    x, y = model.pixel_to_vision(*cut.centre_px)
+    T_focus = s.T_focus @ se3.trans(float(x), float(y), 0.0)
+    focus_q = _focus_joints(robot, s.camera, T_focus, s.focus_dz, q)
+    q_retract = _retract(robot, focus_q, s.q_top, s.camera, s.tool)
+    check_chain(
+        context,
+        [*((qf, "a focus height") for qf in focus_q), (q_retract, "the retract")],
+        s.speed,
+        q,
+    )
+    return replace(s, focus_q=focus_q, q_retract=q_retract, T_focus=T_focus)
 
 
 def _check_moves(context: StageContext, s: ZSetup) -> None:
