@@ -22,13 +22,13 @@ class CellRobot:
         spec = db.spec()
         self.db = db
         self.robot: RobotModel = load_robot(spec.robot, spec.base_dir)
-        rest = self.robot.parked(spec.robot.home) if spec.robot.home else None
-        self.solver: IKSolver = make_solver(self.robot, solver, rest)
-        self.tools = spec.tools
-        #: the cell's `robot.home` [rad | m] (None: the cell gives none)
+        #: the cell's `robot.home` [rad | m] (None: the cell gives none); a redundant arm's
+        #: self-motion is resolved towards it (`robline.robot.ik.numeric`)
         self.home: np.ndarray | None = (
             self.robot.parked(spec.robot.home) if spec.robot.home else None
         )
+        self.solver: IKSolver = make_solver(self.robot, solver, self.home)
+        self.tools = spec.tools
         #: where the robot is parked [rad | m]: `home`, else the middle of the limits
         self.parked: np.ndarray = self.robot.parked(spec.robot.home)
         #: the robot's repeatability [m] (the cell's `robot.repeatability`)
