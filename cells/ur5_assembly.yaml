@@ -56,10 +56,10 @@ frames:
   p6:        {kind: feature, parent: p_ref, xyz: [115, 10, 0]}
   p7:        {kind: feature, parent: p_ref, xyz: [65, 125, 0]}
   p8:        {kind: feature, parent: p_ref, xyz: [115, 125, 0]}
-  # gauge posts 15 mm tall with a dot on top, for the local map's tilt term: the quill's
-  # axis leans by 1-3 mrad, so a part located by its top face (the cylinder is 20 mm
-  # tall) is seen 0.02-0.06 mm off unless the map knows how the error grows with height.
-  # Three posts spanning the parts: the tilt is fitted affine over the board.
+  # gauge posts 15 mm tall with a dot on top, for the local map's tilt term: an arm's
+  # error changes with height (3.5 um per mm on the UR5's default seed), so a part located
+  # by its top face (the cylinder is 20 mm tall) is seen up to 0.07 mm off unless the map
+  # knows how. Three posts spanning the parts: the tilt is fitted affine over the board.
   p_post1:   {kind: fixture, parent: p_region, xyz: [20, 75, 19.5], shape: {cylinder: {radius: 4, height: 15}}}
   p_post2:   {kind: fixture, parent: p_region, xyz: [180, 75, 19.5], shape: {cylinder: {radius: 4, height: 15}}}
   p_post3:   {kind: fixture, parent: p_region, xyz: [100, 140, 19.5], shape: {cylinder: {radius: 4, height: 15}}}
