@@ -33,13 +33,15 @@ steps:
   - calibrate: {stage: local_map, region: a_region}
   - home
   # each part as delivered (up to 2 mm and 5 deg off): its two fiducials, planar rigid
-  # body, measured through the part board's map
-  - calibrate: {stage: rigid_body, frame: chip1, mode: 2d}
-  - calibrate: {stage: rigid_body, frame: chip2, mode: 2d}
-  - calibrate: {stage: rigid_body, frame: cylinder3, mode: 2d}
-  - calibrate: {stage: rigid_body, frame: block4, mode: 2d}
-  - calibrate: {stage: rigid_body, frame: block5, mode: 2d}
-  - calibrate: {stage: rigid_body, frame: block6, mode: 2d}
+  # body, measured through the part board's map; 24 looks each, not 8: the Panda repeats
+  # to +-0.1 mm, and a part's turn from two dots 7-10 mm apart needs the averaging
+  # (benchmarks/README.md, Six-axis arms: 88.9 % of placements with 8 looks, 97.2 % with 24)
+  - calibrate: {stage: rigid_body, frame: chip1, mode: 2d, looks: 24}
+  - calibrate: {stage: rigid_body, frame: chip2, mode: 2d, looks: 24}
+  - calibrate: {stage: rigid_body, frame: cylinder3, mode: 2d, looks: 24}
+  - calibrate: {stage: rigid_body, frame: block4, mode: 2d, looks: 24}
+  - calibrate: {stage: rigid_body, frame: block5, mode: 2d, looks: 24}
+  - calibrate: {stage: rigid_body, frame: block6, mode: 2d, looks: 24}
 
   - pick: chip1
   # `place` does the same at the target `at`, switching the vacuum off.
