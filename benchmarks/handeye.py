@@ -283,31 +283,34 @@ def scara_opencv_design(s: Setup, n: int) -> list[np.ndarray]:
     return out
 
 
+def _ur5_view(i: int) -> tuple[np.ndarray, float, float]:
+    """View i's camera orientation in m, tilted 20-30 deg about a horizontal axis in a
+    spread direction and turned about the view by a spread angle, with its two R2
+    coordinates (a, b) in [0, 1)."""
+    a, b = (0.25 + i * _R2[0]) % 1.0, (0.75 + i * _R2[1]) % 1.0
+    phi = 2 * math.pi * a
+    tilt = pin.exp3(np.array([math.cos(phi), math.sin(phi), 0.0]) * UR5_TILTS[i % 3])
+    return tilt @ down(2 * math.pi * b), a, b
+
+
 def ur5_opencv_design(s: Setup, n: int) -> list[np.ndarray]:
     """Views of the board tilted 20-30 deg about horizontal axes in spread directions,
-    turned about the view axis by spread angles, with translations across and along the
-    view. Commanded flange poses."""
+    turned about the view axis by spread angles (`_ur5_view`), with translations across and
+    along the view. Commanded flange poses."""
     out = []
     for i in range(n):
-        a, b = (0.25 + i * _R2[0]) % 1.0, (0.75 + i * _R2[1]) % 1.0
-        phi = 2 * math.pi * a
-        tilt = pin.exp3(np.array([math.cos(phi), math.sin(phi), 0.0]) * UR5_TILTS[i % 3])
-        R = tilt @ down(2 * math.pi * b)  # the camera TCF's orientation in m
+        R = _ur5_view(i)[0]  # the camera TCF's orientation in m
         out.append(flange_for(pose(R, s.dot_m + R @ _view_offset(i)), s.T_e_v))
     return out
 
 
 def ur5_pose_design(s: Setup, n: int, centre: np.ndarray) -> list[np.ndarray]:
-    """robline's views for the whole pose: the camera tilted 20-30 deg about horizontal axes
-    in spread directions and turned about its view by spread angles (as OpenCV's), the dot
-    up to `POSE_ACROSS` across the view and `POSE_ALONG` along it (R2-spread). Commanded
-    flange poses."""
+    """robline's views for the whole pose: OpenCV's orientations (`_ur5_view`), the point
+    `centre` up to `POSE_ACROSS` across the view and `POSE_ALONG` along it (R2-spread).
+    Commanded flange poses."""
     out = []
     for i in range(n):
-        a, b = (0.25 + i * _R2[0]) % 1.0, (0.75 + i * _R2[1]) % 1.0
-        phi = 2 * math.pi * a
-        tilt = pin.exp3(np.array([math.cos(phi), math.sin(phi), 0.0]) * UR5_TILTS[i % 3])
-        R = tilt @ down(2 * math.pi * b)
+        R, a, b = _ur5_view(i)
         r = POSE_ACROSS * math.sqrt((0.5 + i * _R2[1]) % 1.0)
         off = np.array([r * math.cos(2 * math.pi * b), r * math.sin(2 * math.pi * b),
                         POSE_ALONG * (2 * ((a + b) % 1.0) - 1)])

@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from robline.calibration.gates import RobotScale
 from robline.errors import CalibrationError, RoblineError
 from robline.geometry import se3
 from robline.plan.targets import lift, tcf_on_target
@@ -133,6 +134,27 @@ class Mover:
         return self.controller.joints()
 
 
+def touch_depths(robot: Any) -> tuple[float, float]:
+    """`CLEARANCE` and `OVERTRAVEL` [m] scaled by `robot`'s accuracy (`RobotScale`): how far
+    above and below the nominal surface a guarded move starts and is planned."""
+    acc = RobotScale.of(robot).accuracy
+    return CLEARANCE * acc, OVERTRAVEL * acc
+
+
+def touch_span(robot: Any, T_on: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A guarded move's start and end poses of the TCF on the surface at `T_on` [m]: lifted
+    by the clearance and lowered by the overtravel of `touch_depths`."""
+    clearance, overtravel = touch_depths(robot)
+    return lift(T_on, clearance), lift(T_on, -overtravel)
+
+
+def flange_height(R_m_e: np.ndarray, T_e_tcf: np.ndarray, normal: np.ndarray) -> float:
+    """The flange's height [m] above a surface, along its `normal`, when the TCF `T_e_tcf`
+    lies on it with the flange turned `R_m_e` (the height a touch-off would trip at on a
+    robot without error)."""
+    return -float(normal @ (R_m_e @ T_e_tcf[:3, 3]))
+
+
 #: how far above a frame `start_joints` puts the tool when a stage starts from a frame [m]
 START_HEIGHT = 50e-3
 
@@ -163,14 +185,11 @@ def start_joints(robot: Any, name: str, tool: str | None, seed: np.ndarray) -> n
 
 def go_to_start(
     robot: Any, controller: Any, q_start: np.ndarray, check_path: Any, what: str
-) -> float:
+) -> None:
     """Move from where `controller` is to `q_start` (a collision-checked joint move at
-    `SPEED_SCALE`; none if it is there already); the motion time [s]."""
-    if np.allclose(controller.joints(), q_start, rtol=0.0, atol=1e-9):
-        return 0.0
-    mover = Mover(robot, controller, SPEED_SCALE, check_path)
-    mover.go(q_start, what)
-    return mover.motion_time
+    `SPEED_SCALE`; none if it is there already)."""
+    if not np.allclose(controller.joints(), q_start, rtol=0.0, atol=1e-9):
+        Mover(robot, controller, SPEED_SCALE, check_path).go(q_start, what)
 
 
 #: the golden angle [rad]: successive extras' image positions spread evenly over a disc
@@ -256,9 +275,12 @@ __all__ = [
     "check_chain",
     "check_turn",
     "extra_turns",
+    "flange_height",
     "go_to_start",
     "guarded_touch",
     "solve",
     "start_joints",
+    "touch_depths",
+    "touch_span",
     "turn_about",
 ]

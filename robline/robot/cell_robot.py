@@ -30,7 +30,7 @@ class CellRobot:
         self.solver: IKSolver = make_solver(self.robot, solver, self.home)
         self.tools = spec.tools
         #: where the robot is parked [rad | m]: `home`, else the middle of the limits
-        self.parked: np.ndarray = self.robot.parked(spec.robot.home)
+        self.parked: np.ndarray = self.robot.parked({}) if self.home is None else self.home
         #: the robot's repeatability [m] (the cell's `robot.repeatability`)
         self.repeatability: float = spec.robot.repeatability
         #: the robot's stated absolute accuracy [m] (None: not said)

@@ -345,8 +345,10 @@ def plan_map(options: Mapping[str, Any], context: StageContext) -> MapSetup:
     if turns is None:  # the way the arm behind the last joint moves least (a tie: default)
         default, mirrored = list(DEFAULT_TURNS), [-t for t in DEFAULT_TURNS]
         motion = max(_arm_motion(robot, f, cam, default, q, conf) for f in features)
-        mirror = max(_arm_motion(robot, f, cam, mirrored, q, conf) for f in features)
-        turns = mirrored if mirror < motion - TURN_MARGIN else default
+        turns = default  # the mirrored ones are looked at only when the default ones swing
+        if motion > TURN_MARGIN:
+            mirror = max(_arm_motion(robot, f, cam, mirrored, q, conf) for f in features)
+            turns = mirrored if mirror < motion - TURN_MARGIN else default
     per_feature: dict[str, list[tuple[float, np.ndarray, np.ndarray]]] = {}
     skipped: list[tuple[str, float, str]] = []
     for f in features:

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from robline.calibration.base import CalibrationStage, Correction, StageContext
-from robline.calibration.local_map.looks import ik, offset_look, route
+from robline.calibration.local_map.looks import Look, ik, offset_look, route
 from robline.calibration.local_map.plan import STAGE, MapSetup, plan_map
 from robline.calibration.local_map.result import MapReading, map_correction
 from robline.calibration.moves import APPROACH, Mover
@@ -40,6 +40,25 @@ def _go(mover: Mover, via: tuple[np.ndarray, ...], q: np.ndarray, what: str) -> 
     for v in via:
         mover.go(v, f"a lift on the way to {what}")
     mover.go(q, what)
+
+
+def _moved(
+    context: StageContext,
+    mover: Mover,
+    s: MapSetup,
+    k: Look,
+    prev: tuple[np.ndarray, np.ndarray],
+    look: tuple[np.ndarray, np.ndarray],
+    shift: tuple[float, float],
+    what: str,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Move a look (its joints and the camera's TCF, `look`) by `shift` [m] in the camera's
+    own axes, routed from the look before (`prev`) as every look is; the new (joints, TCF)."""
+    T_look = look[1] @ se3.trans(shift[0], shift[1], 0.0)
+    q_look = ik(context.robot, T_look, s.camera, look[0], s.configuration, what)[0]
+    via = route(context, *prev, k, q_look, T_look, s.camera, s.configuration, s.speed)
+    _go(mover, via, q_look, what)
+    return q_look, T_look
 
 
 def _dot(camera: Any, s: MapSetup, offset: tuple[float, float]) -> DotMeasurement:
@@ -121,29 +140,14 @@ class LocalMapStage(CalibrationStage):
                     ):
                         raise  # not the dot wanted
                     shift, offset = (float(rough[0]), float(rough[1])), (0.0, 0.0)
-                    T_look = T_look @ se3.trans(shift[0], shift[1], 0.0)
-                    q_look = ik(
-                        robot,
-                        T_look,
-                        s.camera,
-                        q_look,
-                        s.configuration,
-                        f"{what}, moved over the dot cut by the image's border",
-                    )[0]
-                    _go(
+                    q_look, T_look = _moved(
+                        context,
                         mover,
-                        route(
-                            context,
-                            q_prev,
-                            T_prev,
-                            k,
-                            q_look,
-                            T_look,
-                            s.camera,
-                            s.configuration,
-                            s.speed,
-                        ),
-                        q_look,
+                        s,
+                        k,
+                        (q_prev, T_prev),
+                        (q_look, T_look),
+                        shift,
                         f"{what}, moved over the dot cut by the image's border",
                     )
                     q_prev, T_prev = q_look, T_look
@@ -156,29 +160,14 @@ class LocalMapStage(CalibrationStage):
                     # this look's axes (the robot's error changes slowly over a board)
                     d = T_look[:3, :3].T @ seen_m
                     shift = (float(d[0]), float(d[1]))
-                    T_look = T_look @ se3.trans(shift[0], shift[1], 0.0)
-                    q_look = ik(
-                        robot,
-                        T_look,
-                        s.camera,
-                        q_look,
-                        s.configuration,
-                        f"{what}, moved where the last look saw its dot",
-                    )[0]
-                    _go(
+                    q_look, T_look = _moved(
+                        context,
                         mover,
-                        route(
-                            context,
-                            q_prev,
-                            T_prev,
-                            k,
-                            q_look,
-                            T_look,
-                            s.camera,
-                            s.configuration,
-                            s.speed,
-                        ),
-                        q_look,
+                        s,
+                        k,
+                        (q_prev, T_prev),
+                        (q_look, T_look),
+                        shift,
                         f"{what}, moved where the last look saw its dot",
                     )
                     q_prev, T_prev = q_look, T_look

@@ -15,12 +15,11 @@ from robline.calibration.base import StageContext
 from robline.calibration.gates import RobotScale
 from robline.calibration.moves import (
     APPROACH,
-    CLEARANCE,
-    OVERTRAVEL,
     SPEED_SCALE,
     TOUCH_SPEED,
     lifted_route,
     solve,
+    touch_span,
 )
 from robline.calibration.options import StageOptions
 from robline.calibration.rigid.solve import K_SIGMA, MAX_ROTATION, RigidMeasurement, observability
@@ -102,9 +101,7 @@ def touch_off(
 ) -> TouchOff:
     """The guarded move of `tool` onto the feature at `T_m_M`, planned from joints `q`,
     passing `via` on the way."""
-    T_on = tcf_on_target(T_m_M)
-    acc = RobotScale.of(robot).accuracy
-    T_top, T_bottom = lift(T_on, CLEARANCE * acc), lift(T_on, -OVERTRAVEL * acc)
+    T_top, T_bottom = touch_span(robot, tcf_on_target(T_m_M))
     q_top = solve(robot, T_top, tool, q, f"the touch-off above {name!r}")
     solve(robot, T_bottom, tool, q_top, f"the touch-off on {name!r}")
     return TouchOff(tool, q_top, T_top, T_bottom, via)

@@ -70,7 +70,6 @@ class CameraPoseFit:
     larger axis) [rad]; `n` views, `iterations` run."""
 
     T_e_v: np.ndarray
-    dot_m: np.ndarray
     T_m_pattern: np.ndarray
     residual_rms: float
     covariance: np.ndarray
@@ -79,6 +78,11 @@ class CameraPoseFit:
     std_tilt: float
     n: int
     iterations: int
+
+    @property
+    def dot_m(self) -> np.ndarray:
+        """The (first) dot, the pattern's origin, in m [m]."""
+        return self.T_m_pattern[:3, 3].copy()
 
 
 def _residuals_and_jacobian(
@@ -214,7 +218,6 @@ def fit_camera_pose(
     T_m_p[:3, :3], T_m_p[:3, 3] = Rp, d
     return CameraPoseFit(
         T_e_v=T,
-        dot_m=d.copy(),
         T_m_pattern=T_m_p,
         residual_rms=math.sqrt(float(r @ r) / len(r)),
         covariance=cov,

@@ -39,15 +39,15 @@ from robline.calibration.base import CalibrationStage, Correction, StageContext
 from robline.calibration.gates import RobotScale
 from robline.calibration.moves import (
     APPROACH,
-    CLEARANCE,
-    OVERTRAVEL,
     TOUCH_SPEED,
     Mover,
     check_chain,
     check_turn,
     extra_turns,
+    flange_height,
     guarded_touch,
     solve,
+    touch_span,
     turn_about,
 )
 from robline.calibration.options import Gates, StageOptions
@@ -160,13 +160,10 @@ def _face_touch(context: StageContext, probe: str, T_m_D: np.ndarray, q: np.ndar
     """The guarded move of the stylus onto the face at D's origin (`CLEARANCE` above to
     `OVERTRAVEL` below, scaled by the robot's accuracy), planned from `q`."""
     robot = context.robot
-    acc = RobotScale.of(robot).accuracy
-    T_on = tcf_on_target(T_m_D)
-    T_top, T_bottom = lift(T_on, CLEARANCE * acc), lift(T_on, -OVERTRAVEL * acc)
+    T_top, T_bottom = touch_span(robot, tcf_on_target(T_m_D))
     q_top = solve(robot, T_top, probe, q, "the touch-off above the tablet")
     solve(robot, T_bottom, probe, q_top, "the touch-off on the tablet")
-    R = robot.robot.fk(q_top)[:3, :3]
-    h0 = -float(T_m_D[:3, 2] @ (R @ robot.T_e_tcf(probe)[:3, 3]))
+    h0 = flange_height(robot.robot.fk(q_top)[:3, :3], robot.T_e_tcf(probe), T_m_D[:3, 2])
     return FaceTouch(q_top, T_top, T_bottom, h0)
 
 

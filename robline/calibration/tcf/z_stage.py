@@ -34,14 +34,14 @@ from robline.calibration.base import CalibrationStage, Correction, StageContext
 from robline.calibration.gates import RobotScale
 from robline.calibration.moves import (
     APPROACH,
-    CLEARANCE,
-    OVERTRAVEL,
     SPEED_SCALE,
     TOUCH_SPEED,
     Mover,
     check_chain,
+    flange_height,
     guarded_touch,
     solve,
+    touch_depths,
 )
 from robline.calibration.options import StageOptions
 from robline.calibration.tcf.camera_stage import previous_dot
@@ -125,8 +125,9 @@ def plan_z(options: Mapping[str, Any], context: StageContext) -> ZSetup:
     repeats = opts.integer("repeats", DEFAULT_REPEATS, 1, 100)
     z_vac = opts.quantity("z_vac", math.nan, "length", 1e-3, 1.0) if "z_vac" in opts.raw else None
     scale = RobotScale.of(context.robot)  # the search and the gates scale with the robot
-    clearance = opts.quantity("clearance", CLEARANCE * scale.accuracy, "length", 0.5e-3, 0.05)
-    overtravel = opts.quantity("overtravel", OVERTRAVEL * scale.accuracy, "length", 0.1e-3, 0.05)
+    clearance0, overtravel0 = touch_depths(context.robot)
+    clearance = opts.quantity("clearance", clearance0, "length", 0.5e-3, 0.05)
+    overtravel = opts.quantity("overtravel", overtravel0, "length", 0.1e-3, 0.05)
     touch_speed = opts.quantity("touch_speed", TOUCH_SPEED, "length", 0.1e-3, 0.05)
     focus_range = opts.quantity("focus_range", FOCUS_RANGE, "length", 1e-3, 0.05)
     focus_step = opts.quantity("focus_step", FOCUS_STEP, "length", 0.05e-3, 5e-3)
@@ -230,9 +231,7 @@ def centred_scan(s: ZSetup, context: StageContext, heights: list[float]) -> ZSet
     if s.camera is None or s.T_focus is None or not heights or len(s.focus_dz) < 2:
         return s
     robot = context.robot
-    R = robot.robot.fk(s.q_top)[:3, :3]
-    T_e_tool = robot.T_e_tcf(s.tool)
-    h0 = -float(s.normal @ (R @ T_e_tool[:3, 3]))  # flange height with the TCF on it
+    h0 = flange_height(robot.robot.fk(s.q_top)[:3, :3], robot.T_e_tcf(s.tool), s.normal)
     step = s.focus_dz[1] - s.focus_dz[0]
     k = round((float(np.mean(heights)) - h0) / step)
     if k == 0:
