@@ -21,6 +21,7 @@ import numpy as np
 from robline.compensation.model import ARM_JOINTS, LocalMap, as_map
 from robline.errors import LocalMapError
 from robline.geometry import se3
+from robline.robot.error_jacobian import ErrorJacobian
 
 COMPENSATE_ITERATIONS = 2
 
@@ -31,12 +32,19 @@ def predict(
     q: np.ndarray | None = None,
     height: float | None = None,
     lever: float | None = None,
+    jacobian: ErrorJacobian | None = None,
+    point_e: Sequence[float] | np.ndarray | None = None,
 ) -> np.ndarray:
     """delta = (dx, dy, dtheta) [m, m, rad] at the nominal flange pose `T_m_e` (joints `q`
     [rad | m], needed by a joint map) for a point of the tool at `height` [m] in the base
     frame (None: at the map's plane, eq. 1; else eq. 4), `lever` [m] below the flange
-    (None: the camera's; else eq. 6)."""
+    (None: the camera's; else eq. 6); a kinematic map (eq. 7) needs `q`, the robot's
+    `jacobian` and the point `point_e` [m] in e (the TCF that must land)."""
     lm = as_map(model)
+    if lm.coordinates == "kinematic":
+        if jacobian is None or q is None or point_e is None:
+            raise LocalMapError("a kinematic map needs the joints, the robot and the point")
+        return np.array(lm.kinematic_delta(jacobian.twists(q), T_m_e, point_e))
     s = lm.coords(np.asarray(T_m_e)[:2, 3], q)[0]
     return np.array(lm.delta_at(float(s[0]), float(s[1]), height, lever))
 
@@ -74,6 +82,7 @@ def compensate_q(
     q_goal: np.ndarray | None = None,
     height: float | None = None,
     lever: float | None = None,
+    jacobian: ErrorJacobian | None = None,
 ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
     """The TCF pose to command so that the TRUE TCF of `tool` (TCF `T_e_tcf` as the database
     has it) lands on `T_m_tcf_goal` [m], the joints `solve` gives for it (None without
@@ -84,10 +93,13 @@ def compensate_q(
     own), e.g. the origin of a part the tool holds: the whole tool moves as the map says,
     and its tilt (eq. 4) and lean (eq. 6) parts depend on the point's height and on how far
     below the flange it lies: `lever` [m] (None: `lever_of` the point at `height` under
-    the TCF goal; a pick's approach passes the lever at its contact)."""
+    the TCF goal; a pick's approach passes the lever at its contact). A kinematic map
+    needs the robot's `jacobian` (its delta is eq. 7 at that point)."""
     lm = as_map(model)
     if lm.coordinates != "xy" and solve is None:
         raise LocalMapError(f"compensating with a {lm.model} map needs the IK (`solve`)")
+    if lm.coordinates == "kinematic" and jacobian is None:
+        raise LocalMapError("compensating with a kinematic map needs the robot's error Jacobian")
     T_e_true = lm.camera_tcf(tool, T_e_tcf)
     if lever is None:
         lever = lever_of(T_m_tcf_goal, T_e_tcf, height)
@@ -97,8 +109,12 @@ def compensate_q(
     delta: tuple[float, float, float] = (0.0, 0.0, 0.0)
     j0, j1 = ARM_JOINTS
     z = float(np.asarray(T_m_tcf_goal)[2, 3]) if height is None else float(height)
+    point = (float(T_e_true[0, 3]), float(T_e_true[1, 3]), lever)
     for _ in range(iterations):
-        if lm.coordinates == "xy":
+        if lm.coordinates == "kinematic":
+            assert q is not None and jacobian is not None
+            delta = lm.kinematic_delta(jacobian.twists(q), cmd, point)
+        elif lm.coordinates == "xy":
             delta = lm.delta_at(float(cmd[0, 3]), float(cmd[1, 3]), z, lever)
         else:
             assert q is not None
@@ -117,10 +133,13 @@ def compensate(
     tool: str | None = None,
     iterations: int = COMPENSATE_ITERATIONS,
     height: float | None = None,
+    jacobian: ErrorJacobian | None = None,
 ) -> np.ndarray:
     """The TCF pose to command so that the TRUE TCF of `tool` lands on `T_m_tcf_goal` [m]
     (`compensate_q` without the joints)."""
-    return compensate_q(model, T_m_tcf_goal, T_e_tcf, solve, tool, iterations, height=height)[0]
+    return compensate_q(
+        model, T_m_tcf_goal, T_e_tcf, solve, tool, iterations, height=height, jacobian=jacobian
+    )[0]
 
 
 __all__ = [

@@ -127,6 +127,28 @@ affine lean on the virtual SCARA, which a held part's lever then follows wrongly
 camera only works in focus, where the tilt moves nothing: it is the lean's nuisance, not a
 correction of any command.
 
+The kinematic map. A polynomial field needs many coefficients where the error changes
+fast over a board (a six-axis arm's wrist turns with the arm: a joint cubic, 24 parameters
+from 8-11 features, on the virtual UR5), and each coefficient carries the readings' noise
+into every corrected goal. The robot's error is no arbitrary field, though: it is the
+first-order effect of a few dozen kinematic parameters delta (`robline.robot.error_jacobian`:
+each joint's offset, placement shift and tilts), xi(q) = G(q) delta, which moves a point P of
+the flange's body by v + w x P and turns the flange about Z by w_z: position, yaw, the lean
+and the quill's tilt in one model, at any joints (a wrist yaw the map never looked from
+included). The map is then
+
+    delta_P(q) = c + (Rz(t) - I) (P - o) + v(q) + w(q) x P,   dtheta = t + w_z(q)       (7)
+
+c (2) and t the board's shift and turn about the map's origin o (a board placed by hand:
+free, not part of the robot), delta (`kinematic`) fitted by ridge regression toward zero
+(`robline.calibration.local_map.kinematic`): most of its parameters are not separately
+observable over one board, and the penalty, chosen by the data, keeps only what the
+readings determine. The readings are (7) at the seen point (the dot, at its height: a
+defocused look's lever reaches the dot through the camera's axis), with eps, psi and the
+camera's tilt as above; no tilt or lean term (the twist carries both). A goal is corrected
+for the point that must land (`kinematic_delta`): (7) there, as a shift and turn of the
+flange.
+
 Use (`robline.compensation.correct`): the prediction at a point, eq. (1)'s perturbation and the
 compensated command.
 """
@@ -145,13 +167,13 @@ from robline.compensation.basis import basis, exponents, xy_design, xy_terms
 from robline.errors import LocalMapError
 from robline.geometry import se3
 
-KIND, VERSION = "local_map", 4  #: the `kind` and `version` of a stored model
+KIND, VERSION = "local_map", 5  #: the `kind` and `version` of a stored model
 #: the versions `from_json` reads (1: without the tilt term; 1, 2: no camera yaw in `tcf`;
-#: 1-3: no camera tilt)
-READS = (1, 2, 3, 4)
-COORDINATES = ("xy", "joints", "harmonic")
+#: 1-3: no camera tilt; 1-4: no kinematic maps)
+READS = (1, 2, 3, 4, 5)
+COORDINATES = ("xy", "joints", "harmonic", "kinematic")
 #: unit of the polynomial variable u by coordinates [m | rad]
-SCALES = {"xy": 0.1, "joints": 0.3, "harmonic": 0.3}
+SCALES = {"xy": 0.1, "joints": 0.3, "harmonic": 0.3, "kinematic": 0.1}
 ARM_JOINTS = (0, 1)  #: the joints of the `joints` coordinates (model order)
 
 
@@ -184,6 +206,12 @@ class LocalMap:
     #: seen by the defocused looks at several yaws; () not fitted. The camera only ever
     #: works in focus, so it is the lean's nuisance, not a correction of the camera
     camera_tilt: tuple[float, ...] = ()
+    #: a kinematic map's parameter errors delta [rad | m] (`robline.robot.error_jacobian`
+    #: order) of the robot named `robot`; () for a polynomial map
+    kinematic: tuple[float, ...] = ()
+    robot: str = ""
+    #: a kinematic map's effective parameter count (the ridge's trace; 0: not one)
+    dof: float = 0.0
 
     @property
     def parameters(self) -> int:
@@ -197,6 +225,7 @@ class LocalMap:
             + len(self.kx)
             + len(self.ky)
             + len(self.camera_tilt)
+            + len(self.kinematic)
         )
 
     def camera_tcf(self, tool: str | None, T_e_tcf: np.ndarray) -> np.ndarray:
@@ -238,7 +267,7 @@ class LocalMap:
     def coords(self, p_xy: np.ndarray, q: np.ndarray | None) -> np.ndarray:
         """The map's coordinates of configurations: flange positions p_xy (N, 2) [m] or
         the arm joints of q (N, nq) [rad]."""
-        if self.coordinates == "xy":
+        if self.coordinates in ("xy", "kinematic"):
             return np.atleast_2d(np.asarray(p_xy, dtype=float))[:, :2]
         if q is None:
             raise LocalMapError(f"a {self.model} map needs the joints of the configuration")
@@ -247,12 +276,42 @@ class LocalMap:
     def delta(self, s: Sequence[float] | np.ndarray) -> np.ndarray:
         """(dx, dy, dtheta) [m, m, rad] at coordinates s (2,) or (N, 2) (`coords`)."""
         p = np.asarray(s, dtype=float)
+        if self.coordinates == "kinematic":  # the board's part only: kinematic_delta
+            out = np.array([self._board(float(x), float(y)) for x, y in np.atleast_2d(p)[:, :2]])
+            return out[0] if p.ndim == 1 else out
         u = (np.atleast_2d(p)[:, :2] - np.asarray(self.origin)) / self.scale
         Jx, Jy = xy_design(self.coordinates, np.atleast_2d(p)[:, :2], u, self.xy_degree)
         c = np.concatenate([self.dx, self.dy])
         C = basis(u, self.theta_degree, self.theta_constant)
         out = np.stack([Jx @ c, Jy @ c, C @ np.asarray(self.dtheta)], axis=1)
         return out[0] if p.ndim == 1 else out
+
+    def _board(self, x: float, y: float) -> tuple[float, float, float]:
+        """A kinematic map's board term at the flange (x, y) [m]: the shift c and the turn t
+        about the origin o of eq. (7), as eq. (1)'s (dx, dy, dtheta) of the flange."""
+        t = float(self.dtheta[0]) if self.dtheta else 0.0
+        c, n = math.cos(t) - 1.0, math.sin(t)
+        ux, uy = x - self.origin[0], y - self.origin[1]
+        return self.dx[0] + c * ux - n * uy, self.dy[0] + n * ux + c * uy, t
+
+    def kinematic_delta(
+        self, G: np.ndarray, T_m_e: np.ndarray, point_e: Sequence[float] | np.ndarray
+    ) -> tuple[float, float, float]:
+        """A kinematic map's delta (eq. 1's flange perturbation) at the nominal flange
+        `T_m_e` whose error twists are `G` (6, n) (`ErrorJacobian.twists` at its joints),
+        exact for the point `point_e` [m] of the flange's body (in e: the point that must
+        land): eq. (7) there, as a shift of the flange and a turn about it."""
+        T = np.asarray(T_m_e, dtype=float)
+        P = T[:3, :3] @ np.asarray(point_e, dtype=float) + T[:3, 3]
+        xi = np.asarray(G) @ np.asarray(self.kinematic)
+        e = xi[:3] + np.cross(xi[3:], P)
+        bx, by, t = self._board(float(T[0, 3]), float(T[1, 3]))
+        dt = t + float(xi[5])
+        # perturb turns about the flange by dt: the point gains (Rz(dt) - Rz(t)) (P - p)
+        lx, ly = P[0] - T[0, 3], P[1] - T[1, 3]
+        c = math.cos(dt) - math.cos(t)
+        n = math.sin(dt) - math.sin(t)
+        return bx + float(e[0]) - (c * lx - n * ly), by + float(e[1]) - (n * lx + c * ly), dt
 
     @cached_property
     def _terms(self) -> tuple[list[tuple[int, int, float, float]], list[tuple[int, int, float]]]:
@@ -287,6 +346,8 @@ class LocalMap:
         """`delta` at one point (s0, s1) for a point at `height` [m] (None: the map's plane,
         eq. 1; else eq. 4) and `lever` [m] below the flange (None: the camera's; else eq.
         6), in scalar arithmetic (the planner's inner loop)."""
+        if self.coordinates == "kinematic":
+            raise LocalMapError("a kinematic map needs the robot's error twists (kinematic_delta)")
         u, v = (s0 - self.origin[0]) / self.scale, (s1 - self.origin[1]) / self.scale
         dx = dy = dt = 0.0
         xy, th = self._terms
@@ -340,6 +401,9 @@ class LocalMap:
             "kx": list(self.kx),
             "ky": list(self.ky),
             "camera_tilt": list(self.camera_tilt),
+            "kinematic": list(self.kinematic),
+            "robot": self.robot,
+            "dof": self.dof,
             "frame": "base",
             "units": "m, rad",
         }
@@ -385,6 +449,9 @@ class LocalMap:
                 tuple(float(v) for v in d.get("kx", ())),
                 tuple(float(v) for v in d.get("ky", ())),
                 tuple(float(v) for v in d.get("camera_tilt", ())),
+                tuple(float(v) for v in d.get("kinematic", ())),
+                str(d.get("robot", "")),
+                float(d.get("dof", 0.0)),
             )
         except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
             raise bad(f"{type(exc).__name__}: {exc}") from exc
@@ -400,6 +467,10 @@ class LocalMap:
         k = len(exponents(nl)) if nl >= 0 else 0
         if len(lm.kx) != k or len(lm.ky) != k:
             raise bad(f"lean degree {nl} needs {k}, {k} coefficients")
+        if (lm.coordinates == "kinematic") != bool(lm.kinematic):
+            raise bad("a kinematic map needs its parameters, and only a kinematic map has them")
+        if lm.coordinates == "kinematic" and (nx, nt, nz, nl) != (0, 0, -1, -1):
+            raise bad(f"a kinematic map has degrees 0, 0, -1, -1, found {nx}, {nt}, {nz}, {nl}")
         if len(lm.camera_tilt) not in (0, 2):
             raise bad(f"the camera's tilt needs 2 values, found {len(lm.camera_tilt)}")
         sizes = (2,) if d["version"] < 3 else (2, 3)
@@ -422,6 +493,7 @@ class LocalMap:
             *lm.kx,
             *lm.ky,
             *lm.camera_tilt,
+            *lm.kinematic,
             *(x for v in lm.tcf.values() for x in v),
         ]
         if not all(math.isfinite(v) for v in values) or lm.scale <= 0:

@@ -35,6 +35,7 @@ from robline.compensation.model import LocalMap
 from robline.errors import LocalMapError
 from robline.geometry import inv
 from robline.geometry.footprint import in_footprint
+from robline.robot.error_jacobian import ErrorJacobian
 from robline.robot.ik import Configuration
 
 
@@ -73,7 +74,9 @@ class Region:
 class Compensator:
     """The regions and maps of one snapshot (parsed once per model revision)."""
 
-    def __init__(self) -> None:
+    def __init__(self, jacobian: ErrorJacobian | None = None) -> None:
+        #: the robot's error Jacobian (None: kinematic maps cannot be used)
+        self.jacobian = jacobian
         self._cache: dict[tuple[str, int], tuple[LocalMap | None, Configuration | None, str]] = {}
         self.regions: list[Region] = []
         self.revision: int | None = None
@@ -163,6 +166,7 @@ class Compensator:
             q_goal=q_goal,
             height=height,
             lever=lever,
+            jacobian=self.jacobian,
         )
         assert q is not None
         note = f"in {r.name}: {r.map.model} map of revision {r.revision}"

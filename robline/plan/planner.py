@@ -69,7 +69,7 @@ class Planner:
         self.cr = robot
         self.db = robot.db
         self._snap: Snapshot | None = None
-        self._comp = Compensator()
+        self._comp = Compensator(robot.error_jacobian)
         self._targets: list[Compensation] = []
 
     @property

@@ -11,6 +11,7 @@ import numpy as np
 from robline.cell.db import CellDatabase
 from robline.cell.spec import BASE, FLANGE
 from robline.errors import FrameNotFoundError
+from robline.robot.error_jacobian import ErrorJacobian
 from robline.robot.ik import Configuration, IKSolution, IKSolver, make_solver
 from robline.robot.model import RobotModel, load_robot
 
@@ -35,6 +36,8 @@ class CellRobot:
         self.repeatability: float = spec.robot.repeatability
         #: the robot's stated absolute accuracy [m] (None: not said)
         self.pose_accuracy: float | None = spec.robot.pose_accuracy
+        #: the first-order flange error of its kinematic parameters (kinematic local maps)
+        self.error_jacobian = ErrorJacobian(self.robot)
 
     def T_e_tcf(self, tool: str) -> np.ndarray:
         """The tool's TCF in the flange frame e, as the database holds it now."""

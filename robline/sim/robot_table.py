@@ -77,7 +77,7 @@ def robot_errors(
     cell: VirtualCell, robot: CellRobot, snap: Snapshot, tool: str = "camera"
 ) -> list[TargetDeviation]:
     """Table III's rows (module docstring): `robot` and `snap` the database at the end."""
-    comp = Compensator()
+    comp = Compensator(robot.error_jacobian)
     comp.update(snap)
     truth = cell.truth
     T_e_db = robot.T_e_tcf(tool)

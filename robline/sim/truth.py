@@ -50,6 +50,7 @@ from robline.cell.spec import BASE, FLANGE, WORLD, CellSpec
 from robline.cell.yamlio import load_marked_file, locate
 from robline.errors import FrameNotFoundError, SimulationConfigError
 from robline.geometry import inv, pose, rot_x, rot_y, rot_z
+from robline.robot.error_jacobian import axis_normals, joint_axis
 from robline.robot.model import RobotModel, load_robot
 from robline.sim.schema import DeviationModel, SimConfig, noise_sigmas, parse_simulation
 from robline.sim.tablet_field import draw_distortion
@@ -83,25 +84,6 @@ class TrueRobot:
         pin.forwardKinematics(self.model, self.data, np.asarray(q, dtype=float) + self.offsets)
         T: np.ndarray = pin.updateFramePlacement(self.model, self.data, self.flange_id).homogeneous
         return T
-
-
-def joint_axis(robot: RobotModel, i: int) -> np.ndarray:
-    """The unit axis of joint i (1-based, model order) in its own frame."""
-    jm = robot.model.joints[i]
-    jd = jm.createData()
-    jm.calc(jd, np.zeros(jm.nq))
-    S = np.asarray(jd.S).ravel()
-    axis = S[3:] if np.linalg.norm(S[3:]) > 0.5 else S[:3]
-    unit: np.ndarray = axis / np.linalg.norm(axis)
-    return unit
-
-
-def _normals(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Two unit vectors normal to `axis` and to each other."""
-    helper = np.eye(3)[int(np.argmin(np.abs(axis)))]
-    u = np.cross(axis, helper)
-    u /= np.linalg.norm(u)
-    return u, np.cross(axis, u)
 
 
 def _stream(key: int, name: str) -> np.random.Generator:
@@ -159,7 +141,7 @@ def _draw_robot(
         z = _stream(key, name).standard_normal(6)  # offset, 3 lengths, 2 tilts
         sigma = m.prismatic_offset_sigma if kind == "prismatic" else m.joint_offset_sigma
         offsets.append(m.joint_offsets.get(name, z[0] * sigma))
-        u, v = _normals(joint_axis(nominal, i))
+        u, v = axis_normals(joint_axis(nominal, i))
         tilt = (z[4] * u + z[5] * v) * m.axis_tilt_sigma
         drawn = pose(pin.exp3(tilt), (z[1:4] * m.link_length_sigma).tolist())
         placements.append(m.joint_placements.get(name, drawn))

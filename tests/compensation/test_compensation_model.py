@@ -465,8 +465,8 @@ def test_stored_models_with_a_tilt_round_trip_and_version_1_reads() -> None:
         LocalMap.from_json(lm.to_json() | {"tx": [0.0]})
     with pytest.raises(LocalMapError, match="the camera's tilt needs 2 values"):
         LocalMap.from_json(lm.to_json() | {"camera_tilt": [0.0]})
-    with pytest.raises(LocalMapError, match="version 5"):
-        LocalMap.from_json(lm.to_json() | {"version": 5})
+    with pytest.raises(LocalMapError, match="version 6"):
+        LocalMap.from_json(lm.to_json() | {"version": 6})
 
 
 def test_the_harmonic_field_is_the_scaras_vectors_turning_with_its_joints() -> None:

@@ -72,7 +72,9 @@ def camera_misses(
                     def solve(T: np.ndarray) -> np.ndarray:
                         return robot.ik_tcf(T, "camera", cell.joints(), conf).q
 
-                    goal = compensate(model, goal, T_e_v, solve, "camera")
+                    goal = compensate(
+                        model, goal, T_e_v, solve, "camera", jacobian=robot.error_jacobian
+                    )
                 q = robot.ik_tcf(goal, "camera", cell.joints(), conf).q
                 away = robot.ik_tcf(se3.trans(0.0, 0.0, 0.01) @ goal, "camera", q, conf).q
                 mover.go(away, "away")  # every look a fresh arrival

@@ -40,6 +40,7 @@ import numpy as np
 from robline.compensation.basis import basis, xy_design, xy_terms
 from robline.compensation.model import ARM_JOINTS, SCALES, LocalMap, as_map
 from robline.errors import LocalMapError
+from robline.robot.error_jacobian import ErrorJacobian
 from robline.tolerances import MAP_FIT_STEP_TOL
 
 #: how a fit treats the camera's lever: True fits its correction eps (and drops the
@@ -66,6 +67,7 @@ CANDIDATES: dict[str, tuple[str, int, int]] = {
     "joint_affine": ("joints", 1, 1),
     "joint_quadratic": ("joints", 2, 1),
     "joint_cubic": ("joints", 3, 1),
+    "kinematic": ("kinematic", 0, 0),  # `robline.calibration.local_map.kinematic`
 }
 REDUNDANCY = 3  #: equations beyond the parameter count every fold must keep
 MAX_CONDITION = 1e8  #: largest condition number of an accepted (scaled) design
@@ -98,6 +100,10 @@ class Readings:
     depth: np.ndarray
     lever: float
     q: np.ndarray | None = None
+    #: (N, 2, n) the seen point's (x, y) error per unit of each kinematic parameter
+    #: (`ErrorJacobian.point_jacobian` at the reading's joints and the dot); None: no
+    #: kinematic map can be fitted
+    K: np.ndarray | None = None
 
     @classmethod
     def of(
@@ -110,11 +116,13 @@ class Readings:
         q: Sequence[np.ndarray] | None = None,
         z0: float | None = None,
         depth: Sequence[float] | None = None,
+        jacobian: ErrorJacobian | None = None,
     ) -> Readings:
         """From nominal flange poses (and their joints `q`), the dot in v (X, Y) [m] and the
         features' positions in m [m] (the database's), with the calibrated camera TCF; `z0`
         the map's plane [m] (None: the median of the features' heights); `depth` [m] of
-        each dot beyond the object plane (None: all in focus)."""
+        each dot beyond the object plane (None: all in focus); `jacobian` the robot's
+        (with `q`: the readings can fit a kinematic map)."""
         p, a, r, w, zv = [], [], [], [], []
         for T, (x, y), pf in zip(T_m_e, v, p_feature):
             seen = T[:3, :3] @ (T_e_v[:3, :3] @ np.array([x, y, 0.0]))
@@ -129,6 +137,10 @@ class Readings:
         z = np.array([float(pf[2]) if len(pf) > 2 else 0.0 for pf in p_feature])
         plane = plane_of(dict(zip(feature, z)).values()) if z0 is None else float(z0)
         n = len(p)
+        K = None
+        if jacobian is not None and qa is not None:
+            seen_at = [(x + ax, y + ay, zf) for (x, y), (ax, ay), zf in zip(p, a, z)]
+            K = np.array([jacobian.point_jacobian(qk, P)[:2] for qk, P in zip(qa, seen_at)])
         return cls(
             np.array(p),
             np.array(a),
@@ -143,6 +155,7 @@ class Readings:
             np.zeros(n) if depth is None else np.array(depth, dtype=float),
             float(np.asarray(T_e_v)[2, 3]),
             qa,
+            K,
         )
 
     def subset(self, keep: np.ndarray) -> Readings:
@@ -160,6 +173,7 @@ class Readings:
             self.depth[keep],
             self.lever,
             None if self.q is None else self.q[keep],
+            None if self.K is None else self.K[keep],
         )
 
     def raised(self) -> list[str]:
@@ -173,6 +187,8 @@ class Readings:
     def coords(self, coordinates: str) -> np.ndarray:
         """The readings' coordinates (N, 2) for `coordinates` ('xy' | 'joints')."""
         if coordinates == "xy":
+            return self.p
+        if coordinates == "kinematic":
             return self.p
         if self.q is None:
             raise LocalMapError("joint maps need the readings' joints")
@@ -243,9 +259,14 @@ def _predicted(lm: LocalMap, d: Readings, camera: str | None) -> np.ndarray:
         lever = lever + np.stack([cp * w[:, 0] - sp * w[:, 1], sp * w[:, 0] + cp * w[:, 1]], axis=1)
     c, s = np.cos(dl[:, 2]), np.sin(dl[:, 2])
     lx, ly = lever[:, 0], lever[:, 1]
-    return np.stack(
+    out = np.stack(
         [dl[:, 0] + c * lx - s * ly - d.a[:, 0], dl[:, 1] + s * lx + c * ly - d.a[:, 1]], axis=1
     )
+    if lm.kinematic:  # eq. (7)'s v + w x P at the seen point
+        if d.K is None:
+            raise LocalMapError("a kinematic map's readings need the robot's error Jacobian")
+        out += d.K @ np.asarray(lm.kinematic)
+    return out
 
 
 def residuals(model: LocalMap, d: Readings, camera: str | None = None) -> np.ndarray:
@@ -271,6 +292,13 @@ def parameters(
     coordinates, nx, nt = CANDIDATES[model]
     n = xy_terms(coordinates, nx)
     fits_eps = lever is True
+    if coordinates == "kinematic":  # c, t and the camera's: delta is penalized, not counted
+        return (
+            3
+            + (2 if fits_eps else 0)
+            + (1 if lever is not False and yaw else 0)
+            + (2 if camera_tilt else 0)
+        )
     m = (nt + 1) * (nt + 2) // 2 - (1 if fits_eps else 0)
     return (
         2 * n

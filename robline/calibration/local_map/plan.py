@@ -128,6 +128,7 @@ class MapSetup:
     candidates: list[str]
     lever: Lever  # the camera's lever correction: fitted, shared from another map, or none
     lever_from: str | None  # the region whose map fitted the shared lever (None: not shared)
+    lever_turn: float  # [rad] that map's board turn if it is a kinematic one (else 0)
     camera_tilt: CameraTilt  # the camera's tilt: fitted if seen (None), or shared with the lever
     gates: Gates
     speed: float
@@ -265,6 +266,7 @@ class SharedCamera:
     region: str
     eps: tuple[float, float]
     camera_tilt: tuple[float, float] | None
+    turn: float = 0.0  #: a kinematic map's board turn t [rad] (eq. 7; 0: a polynomial map)
 
 
 def shared_camera(context: StageContext, region: str, camera: str) -> SharedCamera | None:
@@ -282,7 +284,8 @@ def shared_camera(context: StageContext, region: str, camera: str) -> SharedCame
         corr = None if model is None else (model.get("tcf") or {}).get(camera)
         if model is None or rev is None or corr is None or len(corr) < 2:
             continue
-        if model.get("theta_constant", True) or model.get("lever_from") is not None:
+        polynomial = model.get("coordinates") != "kinematic"  # a kinematic map fits its turn
+        if (polynomial and model.get("theta_constant", True)) or model.get("lever_from"):
             continue  # it did not fit the lever itself
         tilt = model.get("camera_tilt") or []
         if best is None or rev > best[0]:
@@ -292,6 +295,7 @@ def shared_camera(context: StageContext, region: str, camera: str) -> SharedCame
                     name,
                     (float(corr[0]), float(corr[1])),
                     (float(tilt[0]), float(tilt[1])) if len(tilt) == 2 else None,
+                    0.0 if polynomial else float((model.get("dtheta") or [0.0])[0]),
                 ),
             )
     return None if best is None else best[1]
@@ -319,12 +323,13 @@ def plan_map(options: Mapping[str, Any], context: StageContext) -> MapSetup:
     if bad:
         raise CalibrationError(f"{STAGE}: unknown models {bad}; models: {', '.join(CANDIDATES)}")
     lever: Lever = opts.boolean("lever", True)
-    lever_from = None
+    lever_from, lever_turn = None, 0.0
     camera_tilt: CameraTilt = None
     if lever is True:  # the camera's lever is the camera's: share it if a map already fitted it
         shared = shared_camera(context, region, cam)
         if shared is not None:
             lever_from, lever, camera_tilt = shared.region, shared.eps, shared.camera_tilt
+            lever_turn = shared.turn
     branch = opts.raw.get("branch")
     try:
         conf: Configuration | None = None if branch is None else Configuration(**branch)
@@ -433,6 +438,7 @@ def plan_map(options: Mapping[str, Any], context: StageContext) -> MapSetup:
         candidates,
         lever,
         lever_from,
+        lever_turn,
         camera_tilt,
         gates,
         speed,

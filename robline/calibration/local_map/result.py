@@ -29,6 +29,7 @@ from robline.calibration.local_map.select import select
 from robline.calibration.results import StageResult
 from robline.compensation.model import LocalMap
 from robline.errors import CalibrationError, LocalMapError
+from robline.robot.error_jacobian import ErrorJacobian
 
 
 @dataclass(frozen=True)
@@ -212,11 +213,14 @@ def _slope_range(values: np.ndarray) -> tuple[float, float, float]:
     return float(np.mean(t)), float(np.min(t)), float(np.max(t))
 
 
-def _turn(lm: LocalMap) -> float:
+def _turn(lm: LocalMap, s: MapSetup) -> float:
     """The board's turn [rad] about the base Z relative to the board whose map fitted the
     camera's lever (the lever shared): minus the map's constant of dtheta, the flange's turn
-    that would show the camera the board so turned."""
-    return -float(lm.dtheta[0]) if lm.theta_constant and lm.dtheta else 0.0
+    that would show the camera the board so turned (a kinematic map holds each board's
+    turn t, eq. 7 of `robline.compensation.model`: the difference of the two)."""
+    if not (lm.theta_constant and lm.dtheta):
+        return 0.0
+    return -(float(lm.dtheta[0]) - (s.lever_turn if lm.kinematic else 0.0))
 
 
 def map_correction(
@@ -225,6 +229,7 @@ def map_correction(
     flange: list[np.ndarray],
     motion_time: float,
     compute_time: float,
+    jacobian: ErrorJacobian | None = None,
 ) -> Correction:
     """Fit, select, score, gate; the correction carrying the region's new model.
     `flange[k]` is the nominal T_m_e [m] at `readings[k]`'s joints."""
@@ -236,11 +241,12 @@ def map_correction(
         [rd.feature for rd in readings],
         [rd.q for rd in readings],
         depth=[rd.depth for rd in readings],
+        jacobian=jacobian,
     )
     held = np.array([rd.feature in s.holdout for rd in readings])
     fit_d = d.subset(~held)
     try:
-        sel = select(fit_d, s.candidates, s.lever, s.camera, s.fits_yaw, s.camera_tilt)
+        sel = select(fit_d, s.candidates, s.lever, s.camera, s.fits_yaw, s.camera_tilt, jacobian)
     except LocalMapError as exc:
         raise CalibrationError(f"local_map: {exc}; the database is unchanged") from exc
     lm = sel.map
@@ -269,8 +275,17 @@ def map_correction(
             *_slope_range(lm.lean(s_map)),
         )
     )
-    delta = lm.delta(d.coords(lm.coordinates))
-    change = (float(np.max(np.hypot(delta[:, 0], delta[:, 1]))), float(np.max(np.abs(delta[:, 2]))))
+    if lm.kinematic:  # at the seen points: eq. (7) there, and its turn
+        seen = d.r - residuals(lm, d, s.camera)
+        assert jacobian is not None and d.q is not None
+        turn = [lm.dtheta[0] + float((jacobian.twists(q) @ lm.kinematic)[5]) for q in d.q]
+        change = (float(np.max(np.hypot(seen[:, 0], seen[:, 1]))), float(np.max(np.abs(turn))))
+    else:
+        delta = lm.delta(d.coords(lm.coordinates))
+        change = (
+            float(np.max(np.hypot(delta[:, 0], delta[:, 1]))),
+            float(np.max(np.abs(delta[:, 2]))),
+        )
     std = _repeat_std(s, d, readings, lm)
     try:
         passed = check_gates("local_map", s.gates, std, change, residual)
@@ -322,7 +337,10 @@ def map_correction(
         f"{len(s.features)} features, {len(s.turns)} yaws): {held_txt}; largest "
         f"correction {change[0] * TO_MM:.4f} mm, {change[1] * TO_DEG:.4f} deg"
         + (
-            f"; quill tilt {tilt.mean * 1e3:.3f} mrad ({len(tilt.raised)} raised features)"
+            f"; {len(lm.kinematic)} kinematic parameters of the robot, {lm.dof:.1f} effective "
+            f"(ridge {sel.chosen.ridge:.1e}): their twist carries the tilt and the lean"
+            if lm.kinematic
+            else f"; quill tilt {tilt.mean * 1e3:.3f} mrad ({len(tilt.raised)} raised features)"
             if tilt is not None
             else "; no tilt term (no raised features)"
         )
@@ -334,7 +352,7 @@ def map_correction(
         )
         + (
             f"; the camera's lever shared from {s.lever_from}: this board turned "
-            f"{_turn(lm) * TO_DEG:+.4f} deg relative to it"
+            f"{_turn(lm, s) * TO_DEG:+.4f} deg relative to it"
             if s.lever_from is not None
             else ""
         )
@@ -347,7 +365,7 @@ def map_correction(
         scores=scores,
         lever=s.lever is not False,
         lever_from=s.lever_from,
-        turn=_turn(lm) if s.lever_from is not None else None,
+        turn=_turn(lm, s) if s.lever_from is not None else None,
         tcf={k: list(v) for k, v in lm.tcf.items()},
         chosen=ChosenModel(sel.chosen.model, sel.chosen.rms, sel.chosen.se),
         fit=_stats(e_fit),

@@ -44,8 +44,10 @@ from robline.calibration.local_map.fit import (
     parameters,
     tilt_degree,
 )
+from robline.calibration.local_map.kinematic import choose_ridge, fit_kinematic, ridge_scores
 from robline.compensation.model import LocalMap
 from robline.errors import LocalMapError
+from robline.robot.error_jacobian import ErrorJacobian
 
 LEAN_NAMES = ("constant", "affine")  #: the lean's degrees 0, 1
 
@@ -61,6 +63,7 @@ class Score:
     mse: float | None
     se: float | None
     why: str = ""
+    ridge: float | None = None  #: a kinematic map's chosen penalty
 
 
 def _folds(
@@ -113,9 +116,13 @@ def score(
     lever: Lever = True,
     yaw: bool = False,
     camera_tilt: CameraTilt = None,
+    jacobian: ErrorJacobian | None = None,
 ) -> Score:
-    """Leave one feature out, for one candidate (module docstring)."""
+    """Leave one feature out, for one candidate (module docstring; a kinematic map needs
+    the robot's `jacobian`, and the readings made with it)."""
     coordinates = CANDIDATES[model][0]
+    if coordinates == "kinematic":
+        return _kinematic_score(d, lever, yaw, camera_tilt, jacobian)
     if coordinates != "xy" and d.q is None:
         return Score(
             model,
@@ -140,6 +147,29 @@ def score(
     return _folds(d, model, lever, yaw, nz, nl, names, np.ones(len(d), dtype=bool), camera_tilt)
 
 
+def _kinematic_score(
+    d: Readings,
+    lever: Lever,
+    yaw: bool,
+    camera_tilt: CameraTilt,
+    jacobian: ErrorJacobian | None,
+) -> Score:
+    """The kinematic candidate's score at its chosen penalty (`kinematic.choose_ridge`)."""
+    k = parameters("kinematic", lever, yaw=yaw)
+    if jacobian is None or d.K is None:
+        return Score("kinematic", k, None, None, None, "no robot error Jacobian given")
+    raised = set(d.raised())
+    names = [f for f in dict.fromkeys(d.feature) if f not in raised]
+    if len(names) < 3:
+        return Score("kinematic", k, None, None, None, f"{len(names)} features: at least 3 needed")
+    try:
+        pick = choose_ridge(ridge_scores(d, jacobian, names, lever, yaw, camera_tilt))
+        full = fit_kinematic(d, jacobian, pick.ridge, lever, yaw=yaw, camera_tilt=camera_tilt)
+    except LocalMapError as exc:
+        return Score("kinematic", k, None, None, None, str(exc))
+    return Score("kinematic", round(full.dof), pick.rms, pick.mse, pick.se, ridge=pick.ridge)
+
+
 def lean_scores(
     d: Readings,
     model: str,
@@ -150,8 +180,8 @@ def lean_scores(
     """(degree, score) of a constant and an affine lean for `model` (module docstring);
     empty when the readings allow one degree only."""
     coordinates = CANDIDATES[model][0]
-    if lean_degree(d, coordinates) < 1:
-        return []
+    if coordinates == "kinematic" or lean_degree(d, coordinates) < 1:
+        return []  # a kinematic map's lean is its twist's
     nz = tilt_degree(d, coordinates)
     scored = np.abs(d.depth) > RAISED
     return [
@@ -193,15 +223,16 @@ def select(
     camera: str = "camera",
     yaw: bool = False,
     camera_tilt: CameraTilt = None,
+    jacobian: ErrorJacobian | None = None,
 ) -> Selection:
     """Score the candidates, pick by the one-standard-error rule, choose the lean's
     degree for the pick, fit it on all (`yaw`: with the camera's yaw; `camera_tilt` the
-    camera's own tilt: `fit.fit`)."""
+    camera's own tilt: `fit.fit`; `jacobian` the robot's, for the kinematic candidate)."""
     names = list(CANDIDATES) if candidates is None else list(candidates)
     for n in names:
         if n not in CANDIDATES:
             raise LocalMapError(f"unknown local map model {n!r}; models: {', '.join(CANDIDATES)}")
-    scores = [score(d, n, lever, yaw, camera_tilt) for n in names]
+    scores = [score(d, n, lever, yaw, camera_tilt, jacobian) for n in names]
     if all(s.mse is None for s in scores):
         why = "; ".join(f"{s.model}: {s.why}" for s in scores)
         raise LocalMapError(
@@ -214,8 +245,15 @@ def select(
     if any(s.mse is not None for _, s in lean):
         pick = one_se([s for _, s in lean])
         degree = next(n for n, s in lean if s is pick)
+    if chosen.ridge is not None:
+        assert jacobian is not None
+        lm = fit_kinematic(
+            d, jacobian, chosen.ridge, lever, camera, yaw=yaw, camera_tilt=camera_tilt
+        ).map
+    else:
+        lm = fit(d, chosen.model, lever, camera, yaw=yaw, lean=degree, camera_tilt=camera_tilt)
     return Selection(
-        fit(d, chosen.model, lever, camera, yaw=yaw, lean=degree, camera_tilt=camera_tilt),
+        lm,
         chosen,
         scores,
         lean,

@@ -201,7 +201,14 @@ class LocalMapStage(CalibrationStage):
             )
             flange.append(robot.robot.fk(q))
         mover.go(s.q_retract, "the retract")
-        return map_correction(s, readings, flange, mover.motion_time, time.perf_counter() - t_start)
+        return map_correction(
+            s,
+            readings,
+            flange,
+            mover.motion_time,
+            time.perf_counter() - t_start,
+            robot.error_jacobian,
+        )
 
 
 __all__ = ["LocalMapStage"]

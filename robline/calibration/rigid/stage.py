@@ -72,7 +72,7 @@ class RigidBodyStage(CalibrationStage):
         mover = Mover(robot, ctrl, s.speed, context.check_path)
         seen: dict[str, FeatureDeviation] = {}
         T_m_F = robot.T_m_frame(s.frame)
-        comp = Compensator()
+        comp = Compensator(robot.error_jacobian)
         comp.update(context.db.snapshot())
         notes: dict[str, str] = {}
         for planned in s.features:  # a board mm off: look where the ones seen so far put it
@@ -190,8 +190,9 @@ def seen_through_map(
     if r is None or r.map is None:
         notes.setdefault("", "measured without a local map (none covers the feature)")
         return T_m_e @ T_e_v
-    T_true = perturb(T_m_e, predict(r.map, T_m_e, q, float(T_m_M[2, 3])))
     T_v = r.map.camera_tcf(camera, T_e_v)
+    delta = predict(r.map, T_m_e, q, float(T_m_M[2, 3]), None, comp.jacobian, T_v[:3, 3])
+    T_true = perturb(T_m_e, delta)
     notes.setdefault(
         "", f"measured through the {r.map.model} map of {r.name} (revision {r.revision})"
     )

@@ -12,6 +12,7 @@ from helpers.maps import DEG, MM, calibrated_rig, camera_misses, mapping_spec
 from helpers.stages import Rig
 
 from robline.calibration.base import apply_correction
+from robline.calibration.local_map.fit import CANDIDATES
 from robline.calibration.local_map.result import LocalMapResult
 from robline.calibration.registry import get_stage
 from robline.cli.reports import map_report
@@ -23,16 +24,21 @@ HOLDOUT = {"p_region": ["p5", "p8"], "a_region": ["a6", "a7"]}
 MEAN_TOL, WORST_TOL, THETA_TOL = 0.015 * MM, 0.045 * MM, 0.02 * DEG
 
 
+#: the polynomial candidates (the kinematic one left out: its own test below)
+POLYNOMIAL = [n for n, (coordinates, _, _) in CANDIDATES.items() if coordinates != "kinematic"]
+
+
 @pytest.mark.parametrize("region", ["p_region", "a_region"])
 def test_a_mapped_region_puts_the_camera_on_held_out_features(tmp_path, region) -> None:
     rig = calibrated_rig(tmp_path, seed=3)
-    c = get_stage("local_map").run({"region": region, "holdout": HOLDOUT[region]}, rig.context())
+    options = {"region": region, "holdout": HOLDOUT[region], "models": POLYNOMIAL}
+    c = get_stage("local_map").run(options, rig.context())
     assert c.changes == {} and set(c.models) == {region}
     r = c.result
     assert isinstance(r, LocalMapResult)
     posts = ["p9", "p10", "p11"] if region == "p_region" else []  # on the gauge posts
     assert r.holdout == HOLDOUT[region] and len(r.features) == 8 + len(posts)
-    assert r.model == "joint_harmonic"  # the data choose the SCARA's own form
+    assert r.model == "joint_harmonic"  # of the polynomials, the data choose the SCARA's own
     tilt = r.tilt
     if posts:
         assert tilt is not None and (tilt.raised, tilt.degree) == (posts, 1)
@@ -157,6 +163,27 @@ def test_a_dot_cut_by_the_images_border_is_looked_at_again(tmp_path) -> None:
     shifts = [np.hypot(*rd.shift) for rd in c.result.readings]
     assert max(shifts) > 0.3 * MM and sum(s > 0.0 for s in shifts) < len(shifts)
     assert c.result.residual < 0.02 * MM  # the map absorbs the board's offset
+
+
+@pytest.mark.parametrize("region", ["p_region", "a_region"])
+def test_the_kinematic_map_puts_the_camera_on_held_out_features(tmp_path, region) -> None:
+    """With every candidate, the data choose the kinematic map on this seed (the SCARA's
+    error is its kinematic parameters'), which carries the tilt and the lean in its twist."""
+    rig = calibrated_rig(tmp_path, seed=3)
+    c = get_stage("local_map").run({"region": region, "holdout": HOLDOUT[region]}, rig.context())
+    r = c.result
+    assert isinstance(r, LocalMapResult)
+    assert r.model == "kinematic" and r.tilt is None and r.lean is None
+    assert "kinematic parameters of the robot" in c.reason
+    scores = {s.model: s for s in r.scores}
+    assert scores["kinematic"].loo_rms is not None and scores["joint_harmonic"].loo_rms is not None
+    apply_correction(rig.db, c)
+    model = rig.db.region_model(region)
+    assert model is not None and model["kinematic"] and model["robot"]
+    on = camera_misses(rig, HOLDOUT[region], model, [0.0, -45 * DEG], repeats=3)
+    miss = np.hypot(on[:, 0], on[:, 1])
+    assert miss.mean() <= MEAN_TOL and miss.max() <= WORST_TOL, miss / MM
+    assert np.abs(on[:, 2]).max() < THETA_TOL
 
 
 #: a board's turn relative to the first mapped board: the camera's noise over its ~99 mm
