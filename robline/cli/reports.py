@@ -205,27 +205,41 @@ def map_report(r: LocalMapResult) -> list[str]:
                 for k, v in r.tcf.items()
             )
         )
+    kin = r.kinematic
+    if kin is not None:
+        lines.append(
+            f"kinematic: {kin.parameters} parameters of the robot (each joint's offset, "
+            f"placement shift and tilts), {kin.dof:.1f} effective (ridge {kin.ridge:.1e}, "
+            "chosen by leave-one-out); their twist carries the quill's tilt and the lean"
+            + (
+                f"; fitted with {kin.joint_with!r}'s looks, whose map now shares them"
+                if kin.joint_with
+                else ""
+            )
+        )
     tilt = r.tilt
-    lines.append(
-        f"quill tilt ({'constant' if tilt.degree == 0 else 'affine'}, from raised features "
-        f"{', '.join(tilt.raised)}): {tilt.min * 1e3:.3f}..{tilt.max * 1e3:.3f} mrad "
-        f"over the looks, i.e. {tilt.mean * 0.020 * TO_MM:.4f} mm sideways per 20 mm of "
-        f"height above the board"
-        if tilt is not None
-        else "no tilt term: no feature raised above the board (a part located by its top face "
-        "carries its height times the quill's tilt)"
-    )
+    if kin is None:
+        lines.append(
+            f"quill tilt ({'constant' if tilt.degree == 0 else 'affine'}, from raised features "
+            f"{', '.join(tilt.raised)}): {tilt.min * 1e3:.3f}..{tilt.max * 1e3:.3f} mrad "
+            f"over the looks, i.e. {tilt.mean * 0.020 * TO_MM:.4f} mm sideways per 20 mm of "
+            f"height above the board"
+            if tilt is not None
+            else "no tilt term: no feature raised above the board (a part located by its top face "
+            "carries its height times the quill's tilt)"
+        )
     lean = r.lean
-    lines.append(
-        f"lean ({'constant' if lean.degree == 0 else 'affine'}, from defocused looks at "
-        f"{len(lean.features)} features): {lean.min * 1e3:.3f}..{lean.max * 1e3:.3f} "
-        f"mrad over the looks, i.e. {lean.mean * 0.016 * TO_MM:.4f} mm sideways for a point "
-        f"16 mm nearer the flange than the camera's TCF (a held 4 mm part's origin)"
-        + _lean_choice(lean.scores)
-        if lean is not None
-        else "no lean term: no defocused looks (a held part's origin at another lever than the "
-        "camera's TCF carries the difference times the flange's lean)"
-    )
+    if kin is None:
+        lines.append(
+            f"lean ({'constant' if lean.degree == 0 else 'affine'}, from defocused looks at "
+            f"{len(lean.features)} features): {lean.min * 1e3:.3f}..{lean.max * 1e3:.3f} "
+            f"mrad over the looks, i.e. {lean.mean * 0.016 * TO_MM:.4f} mm sideways for a point "
+            f"16 mm nearer the flange than the camera's TCF (a held 4 mm part's origin)"
+            + _lean_choice(lean.scores)
+            if lean is not None
+            else "no lean term: no defocused looks (a held part's origin at another lever than the "
+            "camera's TCF carries the difference times the flange's lean)"
+        )
     if r.camera_tilt is not None:
         lines.append(
             f"the camera's optical axis tilted {math.hypot(*r.camera_tilt) * 1e3:.3f} mrad from "

@@ -135,17 +135,24 @@ first-order effect of a few dozen kinematic parameters delta (`robline.robot.err
 each joint's offset, placement shift and tilts), xi(q) = G(q) delta, which moves a point P of
 the flange's body by v + w x P and turns the flange about Z by w_z: position, yaw, the lean
 and the quill's tilt in one model, at any joints (a wrist yaw the map never looked from
-included). The map is then
+included). The map is then (to first order in w0)
 
-    delta_P(q) = c + (Rz(t) - I) (P - o) + v(q) + w(q) x P,   dtheta = t + w_z(q)       (7)
+    delta_P(q) = c + (Rz(t) - I) (P - o) + w0 z x (P - p) + v(q) + w(q) x P,
+    dtheta = t + w0 + w_z(q)                                                          (7)
 
 c (2) and t the board's shift and turn about the map's origin o (a board placed by hand:
-free, not part of the robot), delta (`kinematic`) fitted by ridge regression toward zero
+free, not part of the robot), w0 a constant turn of the flange about its own axis (through
+p, the flange's origin), delta (`kinematic`) fitted by ridge regression toward zero
 (`robline.calibration.local_map.kinematic`): most of its parameters are not separately
 observable over one board, and the penalty, chosen by the data, keeps only what the
 readings determine. The readings are (7) at the seen point (the dot, at its height: a
 defocused look's lever reaches the dot through the camera's axis), with eps, psi and the
-camera's tilt as above; no tilt or lean term (the twist carries both). A goal is corrected
+camera's tilt as above; no tilt or lean term (the twist carries both). A constant turn of
+the flange about its axis turns the camera's lever exactly as eps does: the first map takes
+it in eps (w0 = 0), which is right for every tool whose TCF was calibrated under that turn,
+and each later map, with eps shared, fits w0: the turn of its region's flange relative to
+the first's, which every tool follows (the kinematic parameters that mimic it, the last
+joint's offset, would otherwise take it only as far as their penalty allows). A goal is corrected
 for the point that must land (`kinematic_delta`): (7) there, as a shift and turn of the
 flange.
 
@@ -212,6 +219,9 @@ class LocalMap:
     robot: str = ""
     #: a kinematic map's effective parameter count (the ridge's trace; 0: not one)
     dof: float = 0.0
+    #: a kinematic map's constant turn of the flange about its own axis w0 [rad] (eq. 7),
+    #: fitted where the camera's lever is shared (otherwise the lever holds it)
+    flange_turn: float = 0.0
 
     @property
     def parameters(self) -> int:
@@ -288,11 +298,16 @@ class LocalMap:
 
     def _board(self, x: float, y: float) -> tuple[float, float, float]:
         """A kinematic map's board term at the flange (x, y) [m]: the shift c and the turn t
-        about the origin o of eq. (7), as eq. (1)'s (dx, dy, dtheta) of the flange."""
+        about the origin o of eq. (7), and the flange's own turn w0, as eq. (1)'s (dx, dy,
+        dtheta) of the flange."""
         t = float(self.dtheta[0]) if self.dtheta else 0.0
         c, n = math.cos(t) - 1.0, math.sin(t)
         ux, uy = x - self.origin[0], y - self.origin[1]
-        return self.dx[0] + c * ux - n * uy, self.dy[0] + n * ux + c * uy, t
+        return (
+            self.dx[0] + c * ux - n * uy,
+            self.dy[0] + n * ux + c * uy,
+            t + self.flange_turn,
+        )
 
     def kinematic_delta(
         self, G: np.ndarray, T_m_e: np.ndarray, point_e: Sequence[float] | np.ndarray
@@ -305,7 +320,7 @@ class LocalMap:
         P = T[:3, :3] @ np.asarray(point_e, dtype=float) + T[:3, 3]
         xi = np.asarray(G) @ np.asarray(self.kinematic)
         e = xi[:3] + np.cross(xi[3:], P)
-        bx, by, t = self._board(float(T[0, 3]), float(T[1, 3]))
+        bx, by, t = self._board(float(T[0, 3]), float(T[1, 3]))  # t: the board's and w0
         dt = t + float(xi[5])
         # perturb turns about the flange by dt: the point gains (Rz(dt) - Rz(t)) (P - p)
         lx, ly = P[0] - T[0, 3], P[1] - T[1, 3]
@@ -404,6 +419,7 @@ class LocalMap:
             "kinematic": list(self.kinematic),
             "robot": self.robot,
             "dof": self.dof,
+            "flange_turn": self.flange_turn,
             "frame": "base",
             "units": "m, rad",
         }
@@ -452,6 +468,7 @@ class LocalMap:
                 tuple(float(v) for v in d.get("kinematic", ())),
                 str(d.get("robot", "")),
                 float(d.get("dof", 0.0)),
+                float(d.get("flange_turn", 0.0)),
             )
         except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
             raise bad(f"{type(exc).__name__}: {exc}") from exc
@@ -494,6 +511,7 @@ class LocalMap:
             *lm.ky,
             *lm.camera_tilt,
             *lm.kinematic,
+            lm.flange_turn,
             *(x for v in lm.tcf.values() for x in v),
         ]
         if not all(math.isfinite(v) for v in values) or lm.scale <= 0:

@@ -95,7 +95,7 @@ class Compensator:
             if rev is not None:
                 key = (name, rev)
                 if key not in self._cache:
-                    self._cache[key] = _parse(name, snap.region_model(name) or {})
+                    self._cache[key] = _parse(name, snap.region_model(name) or {}, self.jacobian)
                 lm, conf, err = self._cache[key]
             regions.append(
                 Region(
@@ -210,12 +210,24 @@ def _stale(snap: Snapshot, region: str, rev: int | None) -> str:
     )
 
 
-def _parse(region: str, model: dict) -> tuple[LocalMap | None, Configuration | None, str]:
-    """The map of a stored model and its arm branch, or why it cannot be used."""
+def _parse(
+    region: str, model: dict, jacobian: ErrorJacobian | None
+) -> tuple[LocalMap | None, Configuration | None, str]:
+    """The map of a stored model and its arm branch, or why it cannot be used (a kinematic
+    map needs the error Jacobian of the robot it was fitted for)."""
     try:
         lm = LocalMap.from_json(model, f"the model of region {region!r}")
     except LocalMapError as exc:
         return None, None, f"in {region}: {exc}"
+    if lm.kinematic and (
+        jacobian is None or lm.robot != jacobian.robot_name or len(lm.kinematic) != jacobian.n
+    ):
+        have = "no robot" if jacobian is None else f"robot {jacobian.robot_name!r}"
+        why = (
+            f"in {region}: a kinematic map of robot {lm.robot!r} "
+            f"({len(lm.kinematic)} parameters), planned with {have}: remap the region"
+        )
+        return None, None, why
     conf = model.get("configuration")
     try:
         c = Configuration(**conf) if isinstance(conf, dict) else None

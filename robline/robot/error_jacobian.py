@@ -103,6 +103,12 @@ class ErrorJacobian:
             G[:, j] = adjoint[key] @ tw
         return G
 
+    def fk(self, q: Sequence[float] | np.ndarray) -> np.ndarray:
+        """The nominal `T_m_e` [m] at joints `q` (this Jacobian's own data)."""
+        pin.forwardKinematics(self.model, self.data, np.asarray(q, dtype=float))
+        T: np.ndarray = pin.updateFramePlacement(self.model, self.data, self.flange_id).homogeneous
+        return T
+
     def point_jacobian(self, q: Sequence[float] | np.ndarray, P: Sequence[float]) -> np.ndarray:
         """(3, n): the error of the point `P` [m] (base frame) of the flange's body per unit
         of each parameter, v + w x P."""

@@ -292,10 +292,10 @@ def parameters(
     coordinates, nx, nt = CANDIDATES[model]
     n = xy_terms(coordinates, nx)
     fits_eps = lever is True
-    if coordinates == "kinematic":  # c, t and the camera's: delta is penalized, not counted
+    if coordinates == "kinematic":  # c, t, eps or w0, the camera's: delta is not counted
         return (
             3
-            + (2 if fits_eps else 0)
+            + (2 if fits_eps else 1 if lever is not False else 0)
             + (1 if lever is not False and yaw else 0)
             + (2 if camera_tilt else 0)
         )

@@ -1,8 +1,9 @@
 """Fitting a kinematic local map (eq. 7 of `robline.compensation.model`) by ridge regression,
 and choosing its penalty by the data.
 
-Unknowns: the board's shift c and turn t (free), the camera's lever correction eps, yaw psi
-and tilt as for a polynomial map (free, `fit.Lever`, `fit.CameraTilt`), and the robot's
+Unknowns: the board's shift c and turn t (free), the camera's lever correction eps (or, with
+it shared, the flange's own turn w0), yaw psi and tilt as for a polynomial map (free,
+`fit.Lever`, `fit.CameraTilt`), and the robot's
 parameter errors delta (`robline.robot.error_jacobian`), penalized: the fit minimizes
 
     |r - model(x)|^2 + ridge N |S delta|^2                                              (1)
@@ -62,6 +63,8 @@ def _layout(lever: Lever, yaw: bool, ct: bool) -> list[str]:
     free = ["cx", "cy", "t"]
     if lever is True:
         free += ["eps_x", "eps_y"]
+    elif lever is not False:  # the lever shared: the flange's own turn, relative to that map's
+        free.append("w0")
     if yaw and lever is not False:
         free.append("psi")
     if ct:
@@ -107,6 +110,7 @@ def _map(
         kinematic=tuple(float(a) for a in delta),
         robot=robot,
         dof=dof,
+        flange_turn=v.get("w0", 0.0),
     )
 
 

@@ -24,6 +24,7 @@ import numpy as np
 from robline.calibration.base import Correction
 from robline.calibration.gates import TO_DEG, TO_MM, check_gates
 from robline.calibration.local_map.fit import Readings, misses, residuals
+from robline.calibration.local_map.joint import LOOKS, fit_joint, looks_json, readings_of
 from robline.calibration.local_map.plan import MapSetup
 from robline.calibration.local_map.select import select
 from robline.calibration.results import StageResult
@@ -174,6 +175,21 @@ class LocalMapResult(StageResult):
     #: the camera's optical axis tilt from the flange's Z (x, y in e) [rad], fitted with the
     #: lean from the defocused looks at several yaws (None: not fitted)
     camera_tilt: list[float] | None = None
+    #: a kinematic map: the robot's parameters, how many the ridge keeps effective and its
+    #: penalty (None: a polynomial map, or a record from before kinematic maps)
+    kinematic: KinematicSummary | None = None
+
+
+@dataclass(frozen=True)
+class KinematicSummary:
+    """A kinematic map (eq. 7 of `robline.compensation.model`): the robot's parameter count,
+    the fit's effective one, its penalty, and the region whose looks it was fitted with
+    (`robline.calibration.local_map.joint`; None: its own only)."""
+
+    parameters: int
+    dof: float
+    ridge: float
+    joint_with: str | None
 
 
 def _stats(x: np.ndarray) -> MissStats | None:
@@ -213,13 +229,15 @@ def _slope_range(values: np.ndarray) -> tuple[float, float, float]:
     return float(np.mean(t)), float(np.min(t)), float(np.max(t))
 
 
-def _turn(lm: LocalMap, s: MapSetup) -> float:
+def _turn(lm: LocalMap, s: MapSetup, first: LocalMap | None = None) -> float:
     """The board's turn [rad] about the base Z relative to the board whose map fitted the
     camera's lever (the lever shared): minus the map's constant of dtheta, the flange's turn
     that would show the camera the board so turned (a kinematic map holds each board's
     turn t, eq. 7 of `robline.compensation.model`: the difference of the two)."""
     if not (lm.theta_constant and lm.dtheta):
         return 0.0
+    if first is not None:  # fitted together: relative to the first board's refitted turn
+        return -(float(lm.dtheta[0]) - float(first.dtheta[0]))
     return -(float(lm.dtheta[0]) - (s.lever_turn if lm.kinematic else 0.0))
 
 
@@ -250,6 +268,26 @@ def map_correction(
     except LocalMapError as exc:
         raise CalibrationError(f"local_map: {exc}; the database is unchanged") from exc
     lm = sel.map
+    first: LocalMap | None = None  # the first region's map refitted with this one's
+    if lm.kinematic and jacobian is not None and s.lever_model is not None:
+        assert sel.chosen.ridge is not None and isinstance(s.lever, tuple)
+        try:
+            first, lm = fit_joint(
+                readings_of(s.lever_model[LOOKS], jacobian.fk, jacobian),
+                fit_d,
+                jacobian,
+                sel.chosen.ridge,
+                (float(s.lever[0]), float(s.lever[1])),
+                s.camera,
+                (s.lever_model["origin"], lm.origin),
+                s.fits_yaw,
+                s.camera_tilt if isinstance(s.camera_tilt, tuple) else None,
+            )
+        except (LocalMapError, KeyError, TypeError, ValueError) as exc:
+            raise CalibrationError(
+                f"local_map: the joint fit with {s.lever_from!r}'s map failed ({exc}); "
+                "the database is unchanged"
+            ) from exc
     e_fit = misses(lm, fit_d, s.camera)
     e_held = misses(lm, d.subset(held), s.camera) if held.any() else np.zeros(0)
     per_feature = {}
@@ -324,6 +362,20 @@ def map_correction(
             "lever_from": s.lever_from,
         }
     )
+    models = {s.region: model}
+    if lm.kinematic:
+        fit_looks = [rd for rd in readings if rd.feature not in s.holdout]
+        model[LOOKS] = looks_json(
+            [rd.q for rd in fit_looks],
+            [rd.v for rd in fit_looks],
+            [rd.feature for rd in fit_looks],
+            [rd.depth for rd in fit_looks],
+            s.p_m,
+            s.T_e_v,
+            fit_d.z0,
+        )
+    if first is not None and s.lever_from is not None and s.lever_model is not None:
+        models[s.lever_from] = {**s.lever_model, **first.to_json(), "joint_with": s.region}
     scores = [
         ModelScore(sc.model, sc.parameters, sc.rms, sc.mse, sc.se, sc.why) for sc in sel.scores
     ]
@@ -351,8 +403,14 @@ def map_correction(
             else ""
         )
         + (
+            f"; fitted with {s.lever_from}'s looks (one robot: its kinematic parameters "
+            f"shared, {s.lever_from}'s map refitted with them)"
+            if first is not None
+            else ""
+        )
+        + (
             f"; the camera's lever shared from {s.lever_from}: this board turned "
-            f"{_turn(lm, s) * TO_DEG:+.4f} deg relative to it"
+            f"{_turn(lm, s, first) * TO_DEG:+.4f} deg relative to it"
             if s.lever_from is not None
             else ""
         )
@@ -365,7 +423,7 @@ def map_correction(
         scores=scores,
         lever=s.lever is not False,
         lever_from=s.lever_from,
-        turn=_turn(lm, s) if s.lever_from is not None else None,
+        turn=_turn(lm, s, first) if s.lever_from is not None else None,
         tcf={k: list(v) for k, v in lm.tcf.items()},
         chosen=ChosenModel(sel.chosen.model, sel.chosen.rms, sel.chosen.se),
         fit=_stats(e_fit),
@@ -388,12 +446,21 @@ def map_correction(
         lean=lean,
         defocus=s.defocus,
         camera_tilt=list(lm.camera_tilt) if lm.camera_tilt else None,
+        kinematic=KinematicSummary(
+            len(lm.kinematic),
+            lm.dof,
+            float(sel.chosen.ridge or 0.0),
+            s.lever_from if first is not None else None,
+        )
+        if lm.kinematic
+        else None,
     )
-    return Correction("local_map", {}, reason, result, {s.region: model})
+    return Correction("local_map", {}, reason, result, models)
 
 
 __all__ = [
     "ChosenModel",
+    "KinematicSummary",
     "LeanScore",
     "LeanSummary",
     "LocalMapResult",

@@ -20,6 +20,7 @@ import pinocchio as pin
 import pytest
 
 from robline.calibration.local_map.fit import Readings, misses
+from robline.calibration.local_map.joint import fit_joint, looks_json, readings_of
 from robline.calibration.local_map.kinematic import (
     RIDGES,
     choose_ridge,
@@ -31,6 +32,7 @@ from robline.cell.db import CellDatabase
 from robline.cell.loader import load_cell_file
 from robline.compensation.correct import compensate_q
 from robline.compensation.model import LocalMap
+from robline.compensation.regions import _parse
 from robline.geometry import se3
 from robline.plan.targets import tcf_on_target
 from robline.robot.cell_robot import CellRobot
@@ -43,12 +45,16 @@ FEATURES = [f"p{i}" for i in range(1, 9)]
 TURNS = (0.0, -60 * DEG, 60 * DEG)
 DEPTH = 8 * MM  #: the defocused looks' raise
 EPS = (0.25 * MM, -0.15 * MM)  #: the camera's lever error in e
-BOARD = (0.6 * MM, -0.4 * MM, 0.3 * DEG)  #: the board's true shift and turn about p1
+#: each board's true shift and turn about its first feature
+BOARDS = {"p": (0.6 * MM, -0.4 * MM, 0.3 * DEG), "a": (-0.5 * MM, 0.7 * MM, -0.4 * DEG)}
 #: what a first-order model leaves of a UR5-class error at the readings
 SECOND_ORDER_TOL = 2e-3 * MM
 #: and at goals between the features and at yaws never looked from (90 deg beyond the
 #: looks' 60: the directions the looks barely see, taken from the fit's least norm)
 EXTRAPOLATED_TOL = 6e-3 * MM
+#: one first-order delta over two boards some 300 mm apart (each board's second-order
+#: terms differ: seed 15 leaves 0.0076 mm)
+TWO_BOARD_TOL = 0.01 * MM
 NOISE = 2e-3 * MM  #: the readings' noise per axis (the camera's, with the robot's)
 #: a corrected goal's miss with that noise: the flange's tilt is seen over the looks' 8 mm
 #: of defocus, and the vacuum lies 30 mm deeper and 70 mm aside of the camera's TCF (the
@@ -75,23 +81,25 @@ def _true_robot(robot: CellRobot, rng: np.random.Generator) -> TrueRobot:
     return TrueRobot(robot.robot, np.array(offsets), placements)
 
 
-def _board(p: np.ndarray, origin: np.ndarray) -> np.ndarray:
+def _board(p: np.ndarray, origin: np.ndarray, board: str = "p") -> np.ndarray:
     """A database point where the board truly puts it."""
-    dx, dy, t = BOARD
+    dx, dy, t = BOARDS[board]
     q = se3.rot_z(t) @ (p - origin) + origin
     return q + np.array([dx, dy, 0.0])
 
 
-def _readings(
-    robot: CellRobot, true: TrueRobot, rng: np.random.Generator, noise: float
-) -> Readings:
+def _looks(
+    robot: CellRobot, true: TrueRobot, rng: np.random.Generator, noise: float, board: str = "p"
+) -> tuple[list, ...]:
+    """(nominal flange poses, the dots seen, the features' positions, names, joints,
+    depths) of the camera over each feature of `board` at each yaw, in focus and raised."""
     T_e_v = robot.T_e_tcf("camera")
     T_e_v_true = T_e_v.copy()
     T_e_v_true[:2, 3] += EPS
-    origin = robot.T_m_frame("p1")[:3, 3]
+    origin = robot.T_m_frame(f"{board}1")[:3, 3]
     T, v, pf, names, qs, deep = [], [], [], [], [], []
     q_seed = robot.parked
-    for f in FEATURES:
+    for f in (f"{board}{i}" for i in range(1, 9)):
         T_f = robot.T_m_frame(f)
         for t in TURNS:
             for dz in (0.0, DEPTH):
@@ -99,17 +107,29 @@ def _readings(
                     T_f @ se3.pose(se3.rot_z(t), (0, 0, 0))
                 )
                 q = robot.ik_tcf(goal, "camera", q_seed).q
-                seen = se3.inv(true.fk(q) @ T_e_v_true) @ np.append(_board(T_f[:3, 3], origin), 1.0)
+                seen = se3.inv(true.fk(q) @ T_e_v_true) @ np.append(
+                    _board(T_f[:3, 3], origin, board), 1.0
+                )
                 T.append(robot.robot.fk(q))
                 v.append(seen[:2] + rng.normal(0.0, noise, 2))
                 pf.append(T_f[:3, 3])
                 names.append(f)
                 qs.append(q)
                 deep.append(dz)
+    return T, v, pf, names, qs, deep
+
+
+def _readings(
+    robot: CellRobot, true: TrueRobot, rng: np.random.Generator, noise: float, board: str = "p"
+) -> Readings:
+    T, v, pf, names, qs, deep = _looks(robot, true, rng, noise, board)
+    T_e_v = robot.T_e_tcf("camera")
     return Readings.of(T, v, pf, T_e_v, names, qs, depth=deep, jacobian=robot.error_jacobian)
 
 
-def _misses(robot: CellRobot, true: TrueRobot, lm: LocalMap, tool: str) -> np.ndarray:
+def _misses(
+    robot: CellRobot, true: TrueRobot, lm: LocalMap, tool: str, board: str = "p"
+) -> np.ndarray:
     """|true TCF - true goal| [m] (x, y) of `tool` (the camera: with its true lever) at
     goals between the features and at yaws the camera never looked from, each commanded
     through the map."""
@@ -117,10 +137,11 @@ def _misses(robot: CellRobot, true: TrueRobot, lm: LocalMap, tool: str) -> np.nd
     T_e_true = T_e_t.copy()
     if tool == "camera":
         T_e_true[:2, 3] += EPS
-    origin = robot.T_m_frame("p1")[:3, 3]
+    origin = robot.T_m_frame(f"{board}1")[:3, 3]
     out = []
-    for a, b in (("p1", "p6"), ("p2", "p7"), ("p3", "p5"), ("p4", "p8")):
-        mid = (robot.T_m_frame(a)[:3, 3] + robot.T_m_frame(b)[:3, 3]) / 2
+    for i, j in ((1, 6), (2, 7), (3, 5), (4, 8)):
+        a, b = robot.T_m_frame(f"{board}{i}"), robot.T_m_frame(f"{board}{j}")
+        mid = (a[:3, 3] + b[:3, 3]) / 2
         for yaw in (0.0, 45 * DEG, 90 * DEG):
             goal = tcf_on_target(se3.pose(se3.rot_z(yaw), mid.tolist()))
             q0 = robot.ik_tcf(goal, tool, robot.parked).q
@@ -133,7 +154,7 @@ def _misses(robot: CellRobot, true: TrueRobot, lm: LocalMap, tool: str) -> np.nd
             )
             assert q is not None
             landed = (true.fk(q) @ T_e_true)[:3, 3]
-            out.append(np.hypot(*(landed - _board(goal[:3, 3], origin))[:2]))
+            out.append(np.hypot(*(landed - _board(goal[:3, 3], origin, board))[:2]))
     return np.array(out)
 
 
@@ -177,3 +198,39 @@ def test_a_kinematic_map_round_trips_and_is_refused_without_the_robot(robot: Cel
         compensate_q(lm, goal, robot.T_e_tcf("vacuum"), lambda T: robot.ik_tcf(T, "vacuum").q)
     with pytest.raises(Exception, match="needs its parameters"):
         LocalMap.from_json(lm.to_json() | {"kinematic": []})
+
+
+def test_a_kinematic_map_is_not_used_with_another_robot(robot: CellRobot, tmp_path: Path) -> None:
+    rng = np.random.default_rng(14)
+    true = _true_robot(robot, rng)
+    model = fit_kinematic(_readings(robot, true, rng, 0.0), robot.error_jacobian, 1e-6).map
+    lm, _, why = _parse("p_region", model.to_json(), robot.error_jacobian)
+    assert lm == model and why == ""
+    scara = load_cell_file(CELLS / "scara_assembly.yaml")
+    other = CellRobot(CellDatabase.create(tmp_path / "scara.db", scara.spec))
+    for jacobian in (None, other.error_jacobian):
+        lm, _, why = _parse("p_region", model.to_json(), jacobian)
+        assert lm is None and "a kinematic map of robot" in why and "remap the region" in why
+
+
+def test_two_boards_fitted_together_share_the_robot(robot: CellRobot) -> None:
+    """The later board's map refits the first's readings with its own (`joint.fit_joint`):
+    one delta, each board its shift and turn, the later one the flange's own turn; both
+    put the vacuum where the true robot takes it, from looks read back as a map stores
+    them."""
+    rng = np.random.default_rng(15)
+    true = _true_robot(robot, rng)
+    jac = robot.error_jacobian
+    _, v, pf, names, qs, deep = _looks(robot, true, rng, 0.0, "p")
+    T_e_v = robot.T_e_tcf("camera")
+    dp = Readings.of([jac.fk(q) for q in qs], v, pf, T_e_v, names, qs, depth=deep, jacobian=jac)
+    da = _readings(robot, true, rng, 0.0, "a")
+    p_m = {f: robot.T_m_frame(f)[:3, 3] for f in names}
+    back = readings_of(looks_json(qs, v, names, deep, p_m, T_e_v, dp.z0), jac.fk, jac)
+    assert np.allclose(back.r, dp.r) and np.allclose(back.K, dp.K)
+    origins = (np.mean(dp.p, axis=0), np.mean(da.p, axis=0))
+    first, this = fit_joint(back, da, jac, RIDGES[0], EPS, "camera", origins, False, None)
+    assert first.kinematic == this.kinematic and first.flange_turn == 0.0
+    for lm, board in ((first, "p"), (this, "a")):
+        worst = _misses(robot, true, lm, "vacuum", board).max()
+        assert worst < TWO_BOARD_TOL, (board, worst / MM)

@@ -175,6 +175,12 @@ def test_the_kinematic_map_puts_the_camera_on_held_out_features(tmp_path, region
     assert isinstance(r, LocalMapResult)
     assert r.model == "kinematic" and r.tilt is None and r.lean is None
     assert "kinematic parameters of the robot" in c.reason
+    assert r.kinematic is not None and r.kinematic.parameters == 24  # 4 joints x 6
+    assert 0 < r.kinematic.dof < 24 and r.kinematic.joint_with is None
+    report = "\n".join(map_report(r))
+    assert "kinematic: 24 parameters of the robot" in report and "quill tilt" not in report
+    data = r.to_data()
+    assert LocalMapResult.from_data(data).to_data() == data
     scores = {s.model: s for s in r.scores}
     assert scores["kinematic"].loo_rms is not None and scores["joint_harmonic"].loo_rms is not None
     apply_correction(rig.db, c)
@@ -209,6 +215,10 @@ def test_the_second_map_keeps_the_cameras_lever_and_fits_its_boards_turn(tmp_pat
     assert r.turn is not None
     assert abs(r.turn - (yaw["a_ref"] - yaw["p_ref"])) < TURN_TOL, (r.turn, yaw)
     assert "shared from p_region" in c.reason
+    # both kinematic on this seed: the second refits the first's looks with its own
+    assert r.kinematic is not None and r.kinematic.joint_with == "p_region"
+    assert set(c.models) == {"a_region", "p_region"}
+    assert c.models["p_region"]["kinematic"] == c.models["a_region"]["kinematic"]
     report = "\n".join(map_report(r))
     assert "the camera's lever is shared from the map of 'p_region'" in report
     apply_correction(rig.db, c)
