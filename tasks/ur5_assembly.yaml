@@ -27,8 +27,9 @@ steps:
   - home
   # the robot's local inaccuracy in each region: the camera over the boards' mapping
   # features from three yaws; every later target in a region is pre-corrected
-  - calibrate: {stage: local_map, region: p_region}
-  - calibrate: {stage: local_map, region: a_region}
+  # (models: all: the kinematic map among the candidates, the robot's own parameters)
+  - calibrate: {stage: local_map, region: p_region, models: all}
+  - calibrate: {stage: local_map, region: a_region, models: all}
   - home
   # each part as delivered (up to 2 mm and 5 deg off): its two fiducials, planar rigid
   # body, measured through the part board's map

@@ -75,17 +75,14 @@ def test_the_calibrated_assembly_meets_every_tolerance(tmp_path: Path, capsys) -
         assert on < 0.045 < 0.1 < off, r
         assert abs(r["on_mm_mm_deg"][2]) <= 0.02  # the theta: the camera's yaw fitted
     maps = [c for s in data["steps"] for c in s["calibrations"] if c["stage"] == "local_map"]
-    for m in maps:  # the data choose the robot's kinematic parameters on both boards
-        kin = m["data"]["kinematic"]
-        assert m["data"]["model"] == "kinematic" and kin["parameters"] == 24
-        assert 0 < kin["dof"] < 24 and not m["data"]["tilt"] and not m["data"]["lean"]
-    # the camera's lever and tilt fitted by the first map, kept by the second, which refits
-    # the first's looks with its own (one robot)
+    assert maps[0]["data"]["tilt"]["degree"] == 1 and not maps[1]["data"]["tilt"]
+    for m in maps:  # a lean in both, its degree chosen by the data (leave-one-out)
+        lean = m["data"]["lean"]
+        assert lean["degree"] in (0, 1) and [sc["degree"] for sc in lean["scores"]] == [0, 1]
+    # the camera's lever and tilt fitted by the first map, kept by the second
     first, second = (m["data"] for m in maps)
     assert first["lever_from"] is None and len(first["camera_tilt"]) == 2
     assert second["lever_from"] == "p_region" and second["camera_tilt"] == first["camera_tilt"]
-    assert first["kinematic"]["joint_with"] is None
-    assert second["kinematic"]["joint_with"] == "p_region"
 
 
 def test_bad_simulation_key_is_located_before_anything_runs(cell_copy: Path, capsys) -> None:

@@ -46,7 +46,8 @@ from robline.robot.error_jacobian import ErrorJacobian
 #: the penalties tried (dimensionless: a parameter of effect sigma_p [m] against readings of
 #: noise sigma_r [m] is weighed best near (sigma_r / sigma_p)^2)
 RIDGES = tuple(float(10.0**k) for k in np.arange(-9.0, 0.01, 0.5))
-GN_ITERATIONS = 3  #: the free parameters' turns are small: the steps are below 1 nm by then
+#: the third step is below 1e-7 [m | rad] on the UR5's looks (the turns are small)
+GN_ITERATIONS = 3
 FD_STEP = 1e-7  #: forward-difference step of a free parameter [m | rad]
 
 

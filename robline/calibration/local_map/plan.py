@@ -102,6 +102,11 @@ DEFAULT_GATES = Gates(
     residual=0.05e-3,
 )
 DEFAULT_TURNS = (0.0, math.radians(-60.0), math.radians(-120.0))
+#: the candidates tried without `models`: the polynomials. The kinematic map is asked for
+#: (`models: all`, or by name): on the SCARA its leave-one-out beats joint_harmonic at the
+#: camera's points while its parts land worse (seeds 1000-1199: 95.0 % against 99.42 %, the
+#: cylinder's mean 0.029 against 0.018 mm), on the UR5 it is the better map (91.4 -> 96.5 %)
+DEFAULT_MODELS = tuple(n for n, (c, _, _) in CANDIDATES.items() if c != "kinematic")
 #: the mirrored turns (0, 60, 120 deg) are taken when the default ones swing the arm behind
 #: the last joint by this much more [rad | m] between two looks: a change of posture (the
 #: Panda's, 55 deg at its last joint's limit), not the circle an offset camera's flange
@@ -323,7 +328,10 @@ def plan_map(options: Mapping[str, Any], context: StageContext) -> MapSetup:
         )
     given_turns = _turns(opts)
     repeats = opts.integer("repeats", DEFAULT_REPEATS, 1, 100)
-    candidates = _names(opts, "models", list(CANDIDATES))
+    if opts.raw.get("models") == "all":  # the polynomials and the kinematic map
+        candidates = list(CANDIDATES)
+    else:
+        candidates = _names(opts, "models", list(DEFAULT_MODELS))
     bad = [c for c in candidates if c not in CANDIDATES]
     if bad:
         raise CalibrationError(f"{STAGE}: unknown models {bad}; models: {', '.join(CANDIDATES)}")
@@ -486,6 +494,7 @@ def _check_design(s: MapSetup, robot: Any) -> None:
 
 __all__ = [
     "DEFAULT_GATES",
+    "DEFAULT_MODELS",
     "DEFAULT_REPEATS",
     "DEFAULT_TURNS",
     "OPTIONS",

@@ -167,10 +167,12 @@ def test_a_dot_cut_by_the_images_border_is_looked_at_again(tmp_path) -> None:
 
 @pytest.mark.parametrize("region", ["p_region", "a_region"])
 def test_the_kinematic_map_puts_the_camera_on_held_out_features(tmp_path, region) -> None:
-    """With every candidate, the data choose the kinematic map on this seed (the SCARA's
-    error is its kinematic parameters'), which carries the tilt and the lean in its twist."""
+    """Offered every candidate (`models: all`), the data choose the kinematic map on this
+    seed (the SCARA's error is its kinematic parameters'); its twist carries the tilt and
+    the lean."""
     rig = calibrated_rig(tmp_path, seed=3)
-    c = get_stage("local_map").run({"region": region, "holdout": HOLDOUT[region]}, rig.context())
+    options = {"region": region, "holdout": HOLDOUT[region], "models": "all"}
+    c = get_stage("local_map").run(options, rig.context())
     r = c.result
     assert isinstance(r, LocalMapResult)
     assert r.model == "kinematic" and r.tilt is None and r.lean is None
@@ -197,14 +199,18 @@ def test_the_kinematic_map_puts_the_camera_on_held_out_features(tmp_path, region
 TURN_TOL = 0.01 * DEG
 
 
-def test_the_second_map_keeps_the_cameras_lever_and_fits_its_boards_turn(tmp_path) -> None:
+@pytest.mark.parametrize("models", [None, "all"])
+def test_the_second_map_keeps_the_cameras_lever_and_fits_its_boards_turn(tmp_path, models) -> None:
     """The camera's lever and tilt are the camera's: the first map fits them (and with them
     its board's turn, which turns the lever alike); the second keeps both and fits its
-    board's turn relative to the first board (compensation.model, "The camera's lever")."""
+    board's turn relative to the first board (compensation.model, "The camera's lever").
+    Two kinematic maps (`models: all`) are fitted together: one robot."""
     rig = calibrated_rig(tmp_path, seed=3)
-    first = get_stage("local_map").run({"region": "p_region"}, rig.context())
+    extra = {} if models is None else {"models": models}
+    first = get_stage("local_map").run({"region": "p_region", **extra}, rig.context())
     apply_correction(rig.db, first)
-    c = get_stage("local_map").run({"region": "a_region", "holdout": ["a6", "a7"]}, rig.context())
+    options = {"region": "a_region", "holdout": ["a6", "a7"], **extra}
+    c = get_stage("local_map").run(options, rig.context())
     r, p = c.result, first.result
     assert isinstance(r, LocalMapResult) and isinstance(p, LocalMapResult)
     assert p.lever_from is None and p.turn is None and p.camera_tilt is not None
@@ -215,10 +221,12 @@ def test_the_second_map_keeps_the_cameras_lever_and_fits_its_boards_turn(tmp_pat
     assert r.turn is not None
     assert abs(r.turn - (yaw["a_ref"] - yaw["p_ref"])) < TURN_TOL, (r.turn, yaw)
     assert "shared from p_region" in c.reason
-    # both kinematic on this seed: the second refits the first's looks with its own
-    assert r.kinematic is not None and r.kinematic.joint_with == "p_region"
-    assert set(c.models) == {"a_region", "p_region"}
-    assert c.models["p_region"]["kinematic"] == c.models["a_region"]["kinematic"]
+    if models is None:
+        assert r.kinematic is None and set(c.models) == {"a_region"}
+    else:  # both kinematic on this seed: the second refits the first's looks with its own
+        assert r.kinematic is not None and r.kinematic.joint_with == "p_region"
+        assert set(c.models) == {"a_region", "p_region"}
+        assert c.models["p_region"]["kinematic"] == c.models["a_region"]["kinematic"]
     report = "\n".join(map_report(r))
     assert "the camera's lever is shared from the map of 'p_region'" in report
     apply_correction(rig.db, c)
