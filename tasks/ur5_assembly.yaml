@@ -5,7 +5,8 @@
 # local maps of the robot's inaccuracy in both regions (the part board's with its gauge
 # posts, for the quill's tilt), then each part located by its two fiducials as
 # delivered; then pick each part and place it in its hole, every target pre-corrected by
-# its region's map. `- calibrate: auto` derives the same sequence from the steps below.
+# its region's map. `- calibrate: auto` derives the same sequence from the steps below
+# (with the polynomial maps: it does not ask for the kinematic one).
 # The same job uncalibrated: tasks/ur5_assembly_uncalibrated.yaml.
 #   robline check tasks/ur5_assembly.yaml
 #   robline run tasks/ur5_assembly.yaml
