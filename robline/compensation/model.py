@@ -152,9 +152,13 @@ the flange about its axis turns the camera's lever exactly as eps does: the firs
 it in eps (w0 = 0), which is right for every tool whose TCF was calibrated under that turn,
 and each later map, with eps shared, fits w0: the turn of its region's flange relative to
 the first's, which every tool follows (the kinematic parameters that mimic it, the last
-joint's offset, would otherwise take it only as far as their penalty allows). A goal is corrected
-for the point that must land (`kinematic_delta`): (7) there, as a shift and turn of the
-flange.
+joint's offset, would otherwise take it only as far as their penalty allows). A later map
+also refits the first map's looks with its own (`robline.calibration.local_map.joint`): one
+robot, one delta, each board its c and t. A goal is corrected for the point that must land
+(`kinematic_delta`): (7) there, as a shift and turn of the flange. The stage offers this map
+when asked (`models: all`): on the UR5 it is the better map, on the SCARA `joint_harmonic`
+(eq. 5) places the parts better although the kinematic map wins the camera's
+leave-one-out (benchmarks/README.md, Kinematic local maps).
 
 Use (`robline.compensation.correct`): the prediction at a point, eq. (1)'s perturbation and the
 compensated command.
