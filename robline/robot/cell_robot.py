@@ -6,6 +6,8 @@ binding): a calibration committed a moment ago is what the next call uses.
 
 from __future__ import annotations
 
+from functools import cached_property
+
 import numpy as np
 
 from robline.cell.db import CellDatabase
@@ -36,8 +38,12 @@ class CellRobot:
         self.repeatability: float = spec.robot.repeatability
         #: the robot's stated absolute accuracy [m] (None: not said)
         self.pose_accuracy: float | None = spec.robot.pose_accuracy
-        #: the first-order flange error of its kinematic parameters (kinematic local maps)
-        self.error_jacobian = ErrorJacobian(self.robot)
+
+    @cached_property
+    def error_jacobian(self) -> ErrorJacobian:
+        """The first-order flange error of its kinematic parameters (kinematic local maps),
+        built when first asked for."""
+        return ErrorJacobian(self.robot)
 
     def T_e_tcf(self, tool: str) -> np.ndarray:
         """The tool's TCF in the flange frame e, as the database holds it now."""

@@ -25,6 +25,7 @@ The virtual cell draws its true robots in exactly these parameters; a map fitted
 from __future__ import annotations
 
 from collections.abc import Sequence
+from functools import cached_property
 
 import numpy as np
 import pinocchio as pin
@@ -85,6 +86,14 @@ class ErrorJacobian:
                 )
                 self._local.append((i, after, tw))
         self.n = len(self.names)
+        self.fk = robot.fk  #: the nominal `T_m_e` [m] at joints q (the robot's own)
+
+    @cached_property
+    def scale(self) -> np.ndarray:
+        """(n,) what turns a unit of each parameter into its effect [m]: the reach for an
+        angle, 1 for a length (the kinematic map's penalty weighs them alike)."""
+        reach = self.reach()
+        return np.array([reach if a else 1.0 for a in self.angular])
 
     def twists(self, q: Sequence[float] | np.ndarray) -> np.ndarray:
         """G(q) (6, n): column j the spatial twist (v, w) in the base frame of a unit of
@@ -102,12 +111,6 @@ class ErrorJacobian:
                 adjoint[key] = M.action
             G[:, j] = adjoint[key] @ tw
         return G
-
-    def fk(self, q: Sequence[float] | np.ndarray) -> np.ndarray:
-        """The nominal `T_m_e` [m] at joints `q` (this Jacobian's own data)."""
-        pin.forwardKinematics(self.model, self.data, np.asarray(q, dtype=float))
-        T: np.ndarray = pin.updateFramePlacement(self.model, self.data, self.flange_id).homogeneous
-        return T
 
     def point_jacobian(self, q: Sequence[float] | np.ndarray, P: Sequence[float]) -> np.ndarray:
         """(3, n): the error of the point `P` [m] (base frame) of the flange's body per unit

@@ -8,10 +8,10 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+from helpers.kinematics import true_robot
 
 from robline.cell.loader import load_cell
-from robline.geometry import pose
-from robline.robot.error_jacobian import PER_JOINT, ErrorJacobian, axis_normals, joint_axis
+from robline.robot.error_jacobian import PER_JOINT, ErrorJacobian
 from robline.robot.model import load_robot
 from robline.sim.truth import TrueRobot
 
@@ -23,15 +23,7 @@ FIRST_ORDER_TOL = 1e-10  #: [m | rad] the linear prediction's miss for SCALE-siz
 def _true_robot(cell: str, delta: np.ndarray) -> tuple[ErrorJacobian, TrueRobot]:
     spec = load_cell(CELLS / cell)
     robot = load_robot(spec.robot, spec.base_dir)
-    jac = ErrorJacobian(robot)
-    k = len(PER_JOINT)
-    offsets = delta[::k]
-    placements = []
-    for i in range(robot.nq):
-        t, (a, b) = delta[i * k + 1 : i * k + 4], delta[i * k + 4 : i * k + 6]
-        u, v = axis_normals(joint_axis(robot, i + 1))
-        placements.append(pose(pin.exp3(a * u + b * v), t.tolist()))
-    return jac, TrueRobot(robot, offsets, placements)
+    return ErrorJacobian(robot), true_robot(robot, delta)
 
 
 @pytest.mark.parametrize(

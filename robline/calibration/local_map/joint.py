@@ -101,7 +101,7 @@ def fit_joint(
     )
     delta = np.asarray(seed[1].kinematic, dtype=float)
     K = np.vstack([first.K[:, 0], first.K[:, 1], this.K[:, 0], this.K[:, 1]])
-    scale = np.array([jacobian.reach() if a else 1.0 for a in jacobian.angular])
+    scale = jacobian.scale
     weight = math.sqrt(ridge * (len(first) + len(this))) * scale
 
     def maps(xv: np.ndarray, dv: np.ndarray) -> tuple[LocalMap, LocalMap]:

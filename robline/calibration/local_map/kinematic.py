@@ -152,7 +152,7 @@ class _Setup:
         ct = fits_camera_tilt(d, 0, camera_tilt) and bool((np.abs(d.depth) > 0).any())
         self.free = _layout(lever, yaw, ct)
         self.K = np.vstack([d.K[:, 0, :], d.K[:, 1, :]])  # (2N, n), x rows then y rows
-        self.scale = np.array([jacobian.reach() if a else 1.0 for a in jacobian.angular])
+        self.scale = jacobian.scale
         if len(self.free) + 1 > 2 * len(d):
             raise LocalMapError(
                 f"a kinematic map has {len(self.free)} free parameters; {len(d)} readings "

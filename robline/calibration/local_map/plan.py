@@ -134,7 +134,6 @@ class MapSetup:
     candidates: list[str]
     lever: Lever  # the camera's lever correction: fitted, shared from another map, or none
     lever_from: str | None  # the region whose map fitted the shared lever (None: not shared)
-    lever_turn: float  # [rad] that map's board turn if it is a kinematic one (else 0)
     lever_model: dict[str, Any] | None  # that map as stored if kinematic (a joint fit)
     camera_tilt: CameraTilt  # the camera's tilt: fitted if seen (None), or shared with the lever
     gates: Gates
@@ -273,7 +272,6 @@ class SharedCamera:
     region: str
     eps: tuple[float, float]
     camera_tilt: tuple[float, float] | None
-    turn: float = 0.0  #: a kinematic map's board turn t [rad] (eq. 7; 0: a polynomial map)
     #: that map as stored, if it is a kinematic one with its looks (for a joint fit)
     model: dict[str, Any] | None = None
 
@@ -304,7 +302,6 @@ def shared_camera(context: StageContext, region: str, camera: str) -> SharedCame
                     name,
                     (float(corr[0]), float(corr[1])),
                     (float(tilt[0]), float(tilt[1])) if len(tilt) == 2 else None,
-                    0.0 if polynomial else float((model.get("dtheta") or [0.0])[0]),
                     None if polynomial or LOOKS not in model else dict(model),
                 ),
             )
@@ -336,13 +333,13 @@ def plan_map(options: Mapping[str, Any], context: StageContext) -> MapSetup:
     if bad:
         raise CalibrationError(f"{STAGE}: unknown models {bad}; models: {', '.join(CANDIDATES)}")
     lever: Lever = opts.boolean("lever", True)
-    lever_from, lever_turn, lever_model = None, 0.0, None
+    lever_from, lever_model = None, None
     camera_tilt: CameraTilt = None
     if lever is True:  # the camera's lever is the camera's: share it if a map already fitted it
         shared = shared_camera(context, region, cam)
         if shared is not None:
             lever_from, lever, camera_tilt = shared.region, shared.eps, shared.camera_tilt
-            lever_turn, lever_model = shared.turn, shared.model
+            lever_model = shared.model
     branch = opts.raw.get("branch")
     try:
         conf: Configuration | None = None if branch is None else Configuration(**branch)
@@ -451,7 +448,6 @@ def plan_map(options: Mapping[str, Any], context: StageContext) -> MapSetup:
         candidates,
         lever,
         lever_from,
-        lever_turn,
         lever_model,
         camera_tilt,
         gates,

@@ -229,16 +229,15 @@ def _slope_range(values: np.ndarray) -> tuple[float, float, float]:
     return float(np.mean(t)), float(np.min(t)), float(np.max(t))
 
 
-def _turn(lm: LocalMap, s: MapSetup, first: LocalMap | None = None) -> float:
+def _turn(lm: LocalMap, first: LocalMap | None = None) -> float:
     """The board's turn [rad] about the base Z relative to the board whose map fitted the
     camera's lever (the lever shared): minus the map's constant of dtheta, the flange's turn
-    that would show the camera the board so turned (a kinematic map holds each board's
-    turn t, eq. 7 of `robline.compensation.model`: the difference of the two)."""
+    that would show the camera the board so turned (a kinematic map, fitted with the
+    first's looks, holds each board's turn t, eq. 7 of `robline.compensation.model`: the
+    difference of the two)."""
     if not (lm.theta_constant and lm.dtheta):
         return 0.0
-    if first is not None:  # fitted together: relative to the first board's refitted turn
-        return -(float(lm.dtheta[0]) - float(first.dtheta[0]))
-    return -(float(lm.dtheta[0]) - (s.lever_turn if lm.kinematic else 0.0))
+    return -(float(lm.dtheta[0]) - (float(first.dtheta[0]) if first is not None else 0.0))
 
 
 def map_correction(
@@ -410,7 +409,7 @@ def map_correction(
         )
         + (
             f"; the camera's lever shared from {s.lever_from}: this board turned "
-            f"{_turn(lm, s, first) * TO_DEG:+.4f} deg relative to it"
+            f"{_turn(lm, first) * TO_DEG:+.4f} deg relative to it"
             if s.lever_from is not None
             else ""
         )
@@ -423,7 +422,7 @@ def map_correction(
         scores=scores,
         lever=s.lever is not False,
         lever_from=s.lever_from,
-        turn=_turn(lm, s, first) if s.lever_from is not None else None,
+        turn=_turn(lm, first) if s.lever_from is not None else None,
         tcf={k: list(v) for k, v in lm.tcf.items()},
         chosen=ChosenModel(sel.chosen.model, sel.chosen.rms, sel.chosen.se),
         fit=_stats(e_fit),

@@ -121,17 +121,12 @@ def score(
     """Leave one feature out, for one candidate (module docstring; a kinematic map needs
     the robot's `jacobian`, and the readings made with it)."""
     coordinates = CANDIDATES[model][0]
-    if coordinates == "kinematic":
-        return _kinematic_score(d, lever, yaw, camera_tilt, jacobian)
-    if coordinates != "xy" and d.q is None:
-        return Score(
-            model,
-            parameters(model, lever, yaw=yaw),
-            None,
-            None,
-            None,
-            "no joints given with the readings",
-        )
+    if coordinates == "kinematic" and (jacobian is None or d.K is None):
+        why = "no robot error Jacobian given"
+        return Score(model, parameters(model, lever, yaw=yaw), None, None, None, why)
+    if coordinates not in ("xy", "kinematic") and d.q is None:
+        why = "no joints given with the readings"
+        return Score(model, parameters(model, lever, yaw=yaw), None, None, None, why)
     nz, nl = tilt_degree(d, coordinates), lean_degree(d, coordinates)
     raised = set(d.raised())
     names = [f for f in dict.fromkeys(d.feature) if f not in raised]
@@ -144,24 +139,23 @@ def score(
             None,
             f"{len(names)} features: at least 3 needed",
         )
+    if coordinates == "kinematic":
+        assert jacobian is not None
+        return _kinematic_score(d, names, lever, yaw, camera_tilt, jacobian)
     return _folds(d, model, lever, yaw, nz, nl, names, np.ones(len(d), dtype=bool), camera_tilt)
 
 
 def _kinematic_score(
     d: Readings,
+    names: Sequence[str],
     lever: Lever,
     yaw: bool,
     camera_tilt: CameraTilt,
-    jacobian: ErrorJacobian | None,
+    jacobian: ErrorJacobian,
 ) -> Score:
-    """The kinematic candidate's score at its chosen penalty (`kinematic.choose_ridge`)."""
+    """The kinematic candidate's score at its chosen penalty (`kinematic.choose_ridge`),
+    leaving out each of `names` in turn."""
     k = parameters("kinematic", lever, yaw=yaw)
-    if jacobian is None or d.K is None:
-        return Score("kinematic", k, None, None, None, "no robot error Jacobian given")
-    raised = set(d.raised())
-    names = [f for f in dict.fromkeys(d.feature) if f not in raised]
-    if len(names) < 3:
-        return Score("kinematic", k, None, None, None, f"{len(names)} features: at least 3 needed")
     try:
         pick = choose_ridge(ridge_scores(d, jacobian, names, lever, yaw, camera_tilt))
         full = fit_kinematic(d, jacobian, pick.ridge, lever, yaw=yaw, camera_tilt=camera_tilt)

@@ -130,6 +130,7 @@ class LocalMapStage(CalibrationStage):
             q_prev, T_prev = q_look, T_look
             shift = (0.0, 0.0)  # [m] how far a look was moved to bring a cut dot into view
             try:
+                moved = ""  # why the look is moved and the dot measured again ("": it is not)
                 try:
                     m = _dot(camera, s, offset)
                 except DotAtBorderError as exc:  # the robot that far off: over the dot, again
@@ -140,26 +141,17 @@ class LocalMapStage(CalibrationStage):
                     ):
                         raise  # not the dot wanted
                     shift, offset = (float(rough[0]), float(rough[1])), (0.0, 0.0)
-                    q_look, T_look = _moved(
-                        context,
-                        mover,
-                        s,
-                        k,
-                        (q_prev, T_prev),
-                        (q_look, T_look),
-                        shift,
-                        f"{what}, moved over the dot cut by the image's border",
-                    )
-                    q_prev, T_prev = q_look, T_look
-                    m = _dot(camera, s, offset)
+                    moved = "moved over the dot cut by the image's border"
                 except DotNotFoundError:
-                    if seen_m is None or shift != (0.0, 0.0):
+                    if seen_m is None:
                         raise
                     # the robot farther off than the view is wide (an unmapped six-axis arm,
                     # 5-6 mm): where the last look saw its dot off the centre, turned into
                     # this look's axes (the robot's error changes slowly over a board)
                     d = T_look[:3, :3].T @ seen_m
                     shift = (float(d[0]), float(d[1]))
+                    moved = "moved where the last look saw its dot"
+                if moved:
                     q_look, T_look = _moved(
                         context,
                         mover,
@@ -168,7 +160,7 @@ class LocalMapStage(CalibrationStage):
                         (q_prev, T_prev),
                         (q_look, T_look),
                         shift,
-                        f"{what}, moved where the last look saw its dot",
+                        f"{what}, {moved}",
                     )
                     q_prev, T_prev = q_look, T_look
                     m = _dot(camera, s, offset)

@@ -16,8 +16,8 @@ import math
 from pathlib import Path
 
 import numpy as np
-import pinocchio as pin
 import pytest
+from helpers.kinematics import true_robot
 
 from robline.calibration.local_map.fit import Readings, misses
 from robline.calibration.local_map.joint import fit_joint, looks_json, readings_of
@@ -36,7 +36,7 @@ from robline.compensation.regions import _parse
 from robline.geometry import se3
 from robline.plan.targets import tcf_on_target
 from robline.robot.cell_robot import CellRobot
-from robline.robot.error_jacobian import PER_JOINT, axis_normals, joint_axis
+from robline.robot.error_jacobian import PER_JOINT
 from robline.sim.truth import TrueRobot
 
 CELLS = Path(__file__).resolve().parents[3] / "cells"
@@ -71,14 +71,9 @@ def robot(tmp_path_factory: pytest.TempPathFactory) -> CellRobot:
 
 def _true_robot(robot: CellRobot, rng: np.random.Generator) -> TrueRobot:
     """Errors of the cell's own size (0.14 deg offsets, 0.35 mm lengths, 0.055 deg tilts)."""
-    offsets, placements = [], []
-    for i in range(robot.robot.nq):
-        z = rng.standard_normal(len(PER_JOINT))
-        offsets.append(z[0] * 0.14 * DEG)
-        u, v = axis_normals(joint_axis(robot.robot, i + 1))
-        tilt = (z[4] * u + z[5] * v) * 0.055 * DEG
-        placements.append(se3.pose(pin.exp3(tilt), (z[1:4] * 0.35 * MM).tolist()))
-    return TrueRobot(robot.robot, np.array(offsets), placements)
+    sigma = np.array([0.14 * DEG, 0.35 * MM, 0.35 * MM, 0.35 * MM, 0.055 * DEG, 0.055 * DEG])
+    z = rng.standard_normal((robot.robot.nq, len(PER_JOINT)))
+    return true_robot(robot.robot, (z * sigma).ravel())
 
 
 def _board(p: np.ndarray, origin: np.ndarray, board: str = "p") -> np.ndarray:
