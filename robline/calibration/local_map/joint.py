@@ -17,7 +17,6 @@ The first region's model is rewritten with the shared delta and its refitted boa
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import replace
 from typing import Any
@@ -25,7 +24,13 @@ from typing import Any
 import numpy as np
 
 from robline.calibration.local_map.fit import Readings, residuals
-from robline.calibration.local_map.kinematic import FD_STEP, GN_ITERATIONS, fit_kinematic
+from robline.calibration.local_map.kinematic import (
+    FD_STEP,
+    GN_ITERATIONS,
+    Problem,
+    fit_kinematic,
+    solve_step,
+)
 from robline.compensation.model import LocalMap
 from robline.errors import LocalMapError
 from robline.robot.error_jacobian import ErrorJacobian
@@ -100,9 +105,8 @@ def fit_joint(
         + ([seed[1].tcf[camera][2]] if yaw else [])
     )
     delta = np.asarray(seed[1].kinematic, dtype=float)
-    K = np.vstack([first.K[:, 0], first.K[:, 1], this.K[:, 0], this.K[:, 1]])
-    scale = jacobian.scale
-    weight = math.sqrt(ridge * (len(first) + len(this))) * scale
+    # x rows of both boards, then y rows (`kinematic._Problem`'s layout)
+    K = np.vstack([first.K[:, 0], this.K[:, 0], first.K[:, 1], this.K[:, 1]])
 
     def maps(xv: np.ndarray, dv: np.ndarray) -> tuple[LocalMap, LocalMap]:
         v = dict(zip(names, (float(a) for a in xv)))
@@ -123,9 +127,10 @@ def fit_joint(
 
     def stacked(m0: LocalMap, m1: LocalMap) -> np.ndarray:
         r0, r1 = residuals(m0, first, camera), residuals(m1, this, camera)
-        return np.concatenate([r0[:, 0], r0[:, 1], r1[:, 0], r1[:, 1]])
+        return np.concatenate([r0[:, 0], r1[:, 0], r0[:, 1], r1[:, 1]])
 
     f, n = len(names), len(delta)
+    rows = np.arange(len(first) + len(this))
     for _ in range(GN_ITERATIONS):
         r = stacked(*maps(x, delta))
         A = np.zeros((len(r), f + n))
@@ -134,9 +139,7 @@ def fit_joint(
             xs[j] += FD_STEP
             A[:, j] = (r - stacked(*maps(xs, delta))) / FD_STEP
         A[:, f:] = K
-        M = np.vstack([A, np.hstack([np.zeros((n, f)), np.diag(weight)])])
-        Q, R = np.linalg.qr(M)
-        step = np.linalg.solve(R, Q.T @ np.concatenate([r, -weight * delta]))
+        step = solve_step(Problem(names, A, r, jacobian.scale), ridge, rows, delta)
         x, delta = x + step[:f], delta + step[f:]
     return maps(x, delta)
 

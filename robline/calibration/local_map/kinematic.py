@@ -116,7 +116,7 @@ def _map(
 
 
 @dataclass(frozen=True)
-class _Problem:
+class Problem:
     """(1) linearized at x: the design A (2N, f + n) (x rows, then y rows; the free
     parameters first), the residual r (2N,) and the penalty's scale per parameter of delta."""
 
@@ -173,7 +173,7 @@ class _Setup:
             dof,
         )
 
-    def linearized(self, x: np.ndarray, delta: np.ndarray) -> _Problem:
+    def linearized(self, x: np.ndarray, delta: np.ndarray) -> Problem:
         f = len(self.free)
         res = residuals(self.make(x, delta), self.d, self.camera)
         A = np.zeros((len(self.K), f + self.K.shape[1]))
@@ -189,10 +189,10 @@ class _Setup:
                 f"the readings do not determine a kinematic map's board terms (condition "
                 f"{cond:.3g}): look at more features, or from more yaws"
             )
-        return _Problem(self.free, A, np.concatenate([res[:, 0], res[:, 1]]), self.scale)
+        return Problem(self.free, A, np.concatenate([res[:, 0], res[:, 1]]), self.scale)
 
 
-def _solve(p: _Problem, ridge: float, rows: np.ndarray, delta: np.ndarray) -> np.ndarray:
+def solve_step(p: Problem, ridge: float, rows: np.ndarray, delta: np.ndarray) -> np.ndarray:
     """The step of (1) on the rows `rows` (readings, each with its x and y row) from the
     current delta (the penalty is on delta + step)."""
     f, n = len(p.free), p.A.shape[1] - len(p.free)
@@ -226,7 +226,7 @@ def fit_kinematic(
     rows = np.arange(len(d))
     for _ in range(GN_ITERATIONS):
         p = s.linearized(x, delta)
-        step = _solve(p, ridge, rows, delta)
+        step = solve_step(p, ridge, rows, delta)
         x, delta = x + step[:f], delta + step[f:]
     gram = p.A.T @ p.A
     pen = np.zeros(f + len(delta))
@@ -268,7 +268,7 @@ def ridge_scores(
         all_sq: list[float] = []
         for name in names:
             held = feature == name
-            step = _solve(p, ridge, np.flatnonzero(~held), np.zeros(s.K.shape[1]))
+            step = solve_step(p, ridge, np.flatnonzero(~held), np.zeros(s.K.shape[1]))
             idx = np.flatnonzero(held)
             miss = p.r[np.concatenate([idx, idx + N])] - p.A[np.concatenate([idx, idx + N])] @ step
             sq = miss[: len(idx)] ** 2 + miss[len(idx) :] ** 2
@@ -290,8 +290,10 @@ def choose_ridge(scores: Sequence[RidgeScore]) -> RidgeScore:
 __all__ = [
     "RIDGES",
     "KinematicFit",
+    "Problem",
     "RidgeScore",
     "choose_ridge",
     "fit_kinematic",
     "ridge_scores",
+    "solve_step",
 ]
