@@ -35,15 +35,17 @@ The set-up:
   `tcf_math.camera_tcf` per triple, averaged (the paper's way). Its z is GIVEN, the true
   one: in robline it comes from a touch-off, not from these images.
 - robline pose (the UR5; issue 15): the whole camera pose by
-  `robline.calibration.tcf.pose_fit` from N views of a pattern of three dots on the plate
-  (the cal dot and two more, 4 mm along the plate's X and 3 mm along its Y; the plate
-  turned 2 deg), tilted as OpenCV's views, the pattern's centroid up to 1.5 mm across and 5
-  mm along the view, each image rendered with the blur of the dot's depth (the cells'
-  depth of field 2 mm, 1 px/mm beyond); the readings weighted by their covariance (the
-  robot's repeatability shared by a view's dots, 0.02 px of centroid noise each). Its
-  origin along the view, which no reading shows, from the same N images: the first dot's
-  blur measure against its depth as the fit puts it is even about the object plane
-  (`symmetry_centre`, as `tcf_z`'s focus). Every component estimated.
+  `robline.calibration.tcf.pose_fit` from N views of a pattern of 4 x 3 dots 2.5 mm apart
+  on the plate (the cal dot at a corner; the plate turned 2 deg), tilted as OpenCV's views,
+  the pattern's centroid up to 0.8 mm across and 5 mm along the view, each dot rendered
+  with the blur of its own depth as the virtual cell's camera renders it (sharp within the
+  cells' 2 mm depth of field, then 1 px more sigma per mm); a dot out of view, or cut by
+  the image's edge, is not read. The readings weighted by their covariance per view (the
+  robot's repeatability, its shift and its turn over each dot's lever from the flange,
+  shared by a view's dots; 0.02 px of centroid noise each). Its origin along the view,
+  which no reading shows, from the same N images: every dot's blur measure against its
+  depth as the fit puts it is even about the object plane (`symmetry_centre`, as
+  `tcf_z`'s focus). Every component estimated.
 - OpenCV: a pinhole camera with its optical centre 100 mm behind the object plane on the
   view axis (camera frame c = v moved back by 100 mm), focal length 2000 px (0.05 mm/px
   at the object plane), principal point at the image centre, no distortion, the same
@@ -106,15 +108,15 @@ from handeye_board import Chessboard, Pinhole, find_corners, render_board  # noq
 from robline.calibration.tcf.closed_form import camera_tcf, wrap  # noqa: E402
 from robline.calibration.tcf.focus import blur_measure, symmetry_centre  # noqa: E402
 from robline.calibration.tcf.lsq import fit_camera_tcf  # noqa: E402
-from robline.calibration.tcf.pose_fit import fit_camera_pose  # noqa: E402
+from robline.calibration.tcf.pose_fit import ReadingNoise, fit_camera_pose  # noqa: E402
 from robline.calibration.tcf.z_result import FOCUS_GRID  # noqa: E402
 from robline.cell.loader import load_cell  # noqa: E402
-from robline.errors import RoblineError  # noqa: E402
+from robline.errors import CameraError, DotNotFoundError, MultipleDotsError, RoblineError  # noqa: E402
 from robline.geometry import DEG, MM, inv, pose, rot_x, rot_y, rot_z, trans  # noqa: E402
 from robline.robot.ik import IKSolver, make_solver  # noqa: E402
 from robline.robot.model import RobotModel, load_robot  # noqa: E402
 from robline.sensors.camera import CameraModel, find_dot, find_dot_near  # noqa: E402
-from robline.sim.camera import render_dot, render_dots  # noqa: E402
+from robline.sim.camera import blurred_coverage, render_dot  # noqa: E402
 from robline.sim.camera_sensor import camera_model  # noqa: E402
 from robline.sim.schema import NOISE_ARM  # noqa: E402
 from robline.sim.world import tree_poses  # noqa: E402
@@ -129,15 +131,22 @@ TILTED = False  #: set by --tilted (fork: the workers see it)
 DEPTH_OF_FIELD, DEFOCUS_PX_PER_MM = 2.0 * MM, 1.0
 #: robline's pose views (six-axis arms): the dot up to this far across the view from the
 #: object-plane point (for the turn) and along it (for the tilts and the focus) [m]
-POSE_ACROSS, POSE_ALONG = 1.5 * MM, 5.0 * MM
-#: robline's dot pattern on the plate for the whole pose: three dots, 4 mm along its X and
-#: 3 mm along its Y from the first (the cal dot), the plate turned 2 deg [m]; the views are
-#: centred on the pattern's centroid
-PATTERN = np.array([[0.0, 0.0, 0.0], [4.0, 0.0, 0.0], [0.0, 3.0, 0.0]]) * MM
+POSE_ACROSS, POSE_ALONG = 0.8 * MM, 5.0 * MM
+#: robline's dot pattern on the plate for the whole pose: a 4 x 3 grid of dots 2.5 mm apart
+#: (the cal dot at a corner; 7.5 x 5 mm, inside the 15 x 12 mm view at most turns and
+#: offsets: a dot out of view, or cut by its edge, is not read), the plate turned 2 deg [m];
+#: the views are centred on the pattern's centroid
+PATTERN = np.array([[i * 2.5, j * 2.5, 0.0] for j in range(3) for i in range(4)]) * MM
 PATTERN_TURN = 2.0 * DEG
+#: the window around each pattern dot where it is found and its blur measured (half-size:
+#: half the dots' spacing) [px]
+WINDOW_PX = 25
 #: a dot centroid's own noise for the pose fit's weights [px] (measured here: 0.007 px RMS;
 #: taken 3x larger, as a stage would without measuring it)
 CENTROID_PX = 0.02
+#: the robot's orientation repeatability for the pose fit's weights [rad]: its position
+#: repeatability over a lever of `NOISE_ARM` (as robline's stages take it, and the truth's)
+ROTATION = REPEATABILITY / 3.0 / NOISE_ARM
 # image formation (the cells' simulation.camera defaults)
 BLUR_PX, NOISE_GREY, DARK, LIGHT = 0.8, 2.0, 40.0, 200.0
 DOT_RADIUS = 0.5 * MM
@@ -360,51 +369,82 @@ def run_robline(s: Setup, T_e_v_true: np.ndarray, n: int, rng_robot: np.random.G
     return out
 
 
+def _render_at_depths(s: Setup, px: Sequence[tuple[float, float]], depth: Sequence[float],
+                      rng: np.random.Generator) -> np.ndarray:
+    """An image of dots at `px` [px], each blurred for its own `depth` along the view [m] as
+    the virtual cell's camera blurs it (`robline.sim.camera_sensor`: sharp within the depth of
+    field, then `DEFOCUS_PX_PER_MM` more sigma per mm), the pixel noise added once."""
+    w, h = s.model.image_size
+    r_px = DOT_RADIUS / s.model.pixel_size
+    cov = np.zeros((h, w))
+    for (x, y), z in zip(px, depth):
+        sigma = BLUR_PX + DEFOCUS_PX_PER_MM * max(0.0, abs(z) - DEPTH_OF_FIELD) / MM
+        cov = np.maximum(cov, blurred_coverage((h, w), (x, y), r_px, r_px, sigma))
+    img = DARK + (LIGHT - DARK) * cov + rng.normal(0.0, NOISE_GREY, size=cov.shape)
+    return np.clip(np.rint(img), 0, 255).astype(np.uint8)
+
+
+def _blobs(img: np.ndarray) -> np.ndarray:
+    """Where the image's dots are, roughly (K, 2) [px]: the blobs `find_dot` reports."""
+    try:
+        return np.array([find_dot(img).xy_px])
+    except MultipleDotsError as exc:
+        return np.array(exc.centres_px, dtype=float)
+
+
 def run_robline_pose(s: Setup, T_e_v_true: np.ndarray, n: int, rng_robot: np.random.Generator,
                      rng_image: np.random.Generator, sensing: Sensing) -> dict[str, np.ndarray | None]:
     """robline's whole camera pose (`robline.calibration.tcf.pose_fit`) from N tilted views
-    of the dot, each rendered with the blur of the dot's depth along the view; its origin
-    along the view (which no reading shows) from the same N images: the blur measure
-    against the dot's depth as the fit puts it is even about the object plane
+    of the dot pattern, each dot rendered with the blur of its own depth along the view; the
+    camera's origin along the view (which no reading shows) from the same N images: every
+    dot's blur measure against its depth as the fit puts it is even about the object plane
     (`symmetry_centre`, as `tcf_z`'s focus scan)."""
     T_m_p = pose(rot_z(PATTERN_TURN), s.dot_m)  # the plate as it lies (a dot at its origin)
     dots_m = [T_m_p[:3, :3] @ P + s.dot_m for P in PATTERN]
-    reported = reach(s, ur5_pose_design(s, n, s.dot_m + PATTERN.mean(axis=0)))
-    r_px = DOT_RADIUS / s.model.pixel_size
+    reported = reach(s, ur5_pose_design(s, n, s.dot_m + T_m_p[:3, :3] @ PATTERN.mean(axis=0)))
     dots_v, blur = [], []
     for T in reported:
         T_v_m = inv(noisy(T, rng_robot) @ T_e_v_true)
         p_v = [T_v_m @ np.append(d, 1.0) for d in dots_m]
         true_px = [s.model.vision_to_pixel(p[0], p[1]) for p in p_v]
-        defocus = DEFOCUS_PX_PER_MM * max(0.0, abs(p_v[0][2]) - DEPTH_OF_FIELD) / MM
-        img = render_dots(true_px, r_px, s.model.image_size, rng=rng_image,
-                          blur_sigma_px=math.hypot(BLUR_PX, defocus), background=DARK,
-                          foreground=LIGHT, noise_sigma=NOISE_GREY)
+        img = _render_at_depths(s, true_px, [p[2] for p in p_v], rng_image)
         # each dot where the database and the reported pose put it (the plate untouched)
         nominal = inv(T @ s.T_e_v)
-        view, found = [], []
+        blobs = _blobs(img)
+        view, sharp = [], []
         for d, px in zip(dots_m, true_px):
             q = nominal @ np.append(d, 1.0)
-            guess = s.model.vision_to_pixel(q[0], q[1])
-            dot = find_dot_near(img, guess, 25)
+            guess = np.array(s.model.vision_to_pixel(q[0], q[1]))
+            gap = np.linalg.norm(blobs - guess, axis=1)
+            try:  # the blob nearest where it should be, if near enough to be it
+                if gap.min() > WINDOW_PX:
+                    raise DotNotFoundError("out of view")
+                dot = find_dot_near(img, tuple(blobs[int(np.argmin(gap))]), WINDOW_PX)
+            except CameraError:  # out of view, or cut by the image's edge: not read
+                view.append((math.nan, math.nan))
+                sharp.append(math.nan)
+                sensing.lost += 1
+                continue
             sensing.errors_px.append(np.subtract(dot.xy_px, px)[None, :])
             view.append(s.model.measure(dot))
-            found.append(dot.xy_px)
+            x0, y0 = (round(v) for v in dot.xy_px)  # its blur, in a window of its own
+            sharp.append(blur_measure(img[max(0, y0 - WINDOW_PX):y0 + WINDOW_PX + 1,
+                                          max(0, x0 - WINDOW_PX):x0 + WINDOW_PX + 1]))
         dots_v.append(view)
-        x0, y0 = (round(v) for v in found[0])  # the first dot's blur, in a window of its own
-        blur.append(blur_measure(img[max(0, y0 - 25):y0 + 26, max(0, x0 - 25):x0 + 26]))
+        blur.append(sharp)
 
     def solve() -> np.ndarray:
         own = CENTROID_PX * s.model.pixel_size
         fit = fit_camera_pose(reported, dots_v, s.T_e_v, trans(*s.dot_m), PATTERN,
-                              noise=(REPEATABILITY / 3.0, own))
+                              noise=ReadingNoise(REPEATABILITY / 3.0, own, ROTATION))
         T = fit.T_e_v
-        depth = [float((inv(Tk @ T) @ np.append(fit.dot_m, 1.0))[2]) for Tk in reported]
-        curve = blur
-        order = np.argsort(depth)
-        centre, _ = symmetry_centre(np.asarray(depth)[order], np.asarray(curve)[order],
-                                    FOCUS_GRID)
-        out = T.copy()  # the object plane is where the dot is sharpest: centre along Z_v
+        pts = [fit.T_m_pattern @ np.append(P, 1.0) for P in PATTERN]
+        depth = np.array([[(inv(Tk @ T) @ p)[2] for p in pts] for Tk in reported]).ravel()
+        sharp = np.asarray(blur).ravel()
+        seen = np.isfinite(sharp)
+        order = np.argsort(depth[seen])
+        centre, _ = symmetry_centre(depth[seen][order], sharp[seen][order], FOCUS_GRID)
+        out = T.copy()  # the object plane is where the dots are sharpest: centre along Z_v
         out[:3, 3] = T[:3, 3] + centre * T[:3, 2]
         return out
 
@@ -483,6 +523,7 @@ class Result:
     errors: dict[str, dict[str, float] | None]
     dots: Sensing
     boards: Sensing
+    pattern: Sensing
     seconds: float
 
 
@@ -498,12 +539,15 @@ def run_one(job: tuple[str, int, int]) -> Result:
     key = (seed, list(CELLS).index(robot))
     T_true = true_camera(s, np.random.default_rng(np.random.SeedSequence(key)))
     streams = [np.random.default_rng(c) for c in np.random.SeedSequence((*key, n)).spawn(6)]
-    dots, boards = Sensing(), Sensing()
+    dots, boards, pattern = Sensing(), Sensing(), Sensing()
     est = run_robline(s, T_true, n, streams[0], streams[1], dots)
     est |= run_opencv(s, T_true, n, streams[2], streams[3], boards)
-    est |= run_robline_pose(s, T_true, n, streams[4], streams[5], Sensing())
+    try:  # a view whose dots cannot be told apart fails the method for this seed
+        est |= run_robline_pose(s, T_true, n, streams[4], streams[5], pattern)
+    except RoblineError:
+        est["robline pose"] = None
     errs = {m: (None if est.get(m) is None else errors(est[m], T_true)) for m in METHODS}
-    return Result(robot, n, seed, errs, dots, boards, time.perf_counter() - t0)
+    return Result(robot, n, seed, errs, dots, boards, pattern, time.perf_counter() - t0)
 
 
 # --------------------------------------------------------------------------- report
@@ -576,6 +620,13 @@ def sensing_lines(results: list[Result]) -> list[str]:
                    f"({len(dots)} images); chessboard corner error RMS "
                    f"{np.sqrt(np.nanmean(cor ** 2)):.4f} px ({len(corners)} images, "
                    f"{lost} of {n_img} without a board found)")
+        read = [e for r in rs for e in r.pattern.errors_px]
+        if read:
+            pat = np.concatenate(read)
+            unread = sum(r.pattern.lost for r in rs)
+            out.append(f"{robot}: pattern dot centroid error RMS "
+                       f"{np.sqrt(np.mean(pat ** 2)):.4f} px ({len(pat)} dots read, "
+                       f"{unread} of {len(pat) + unread} out of view or cut by its edge)")
     return out
 
 

@@ -68,6 +68,29 @@ def coverage(
     return cov
 
 
+def blurred_coverage(
+    shape_hw: tuple[int, int],
+    centre_xy: tuple[float, float],
+    semi_x: float,
+    semi_y: float,
+    blur_sigma_px: float,
+    supersample: int = SUPERSAMPLE,
+) -> np.ndarray:
+    """`coverage` of one ellipse, blurred by a Gaussian of `blur_sigma_px` [px] (0: none;
+    the kernel to ±4 sigma): one dot at its own focus, as a camera images a dot at its own
+    depth. float64 (h, w) in [0, 1]."""
+    c = coverage(shape_hw, centre_xy, semi_x, semi_y, supersample)
+    if blur_sigma_px <= 0:
+        return c
+    k = 2 * int(np.ceil(4.0 * blur_sigma_px)) + 1
+    return np.asarray(
+        cv2.GaussianBlur(
+            c, (k, k), sigmaX=blur_sigma_px, sigmaY=blur_sigma_px, borderType=cv2.BORDER_REPLICATE
+        ),
+        dtype=np.float64,
+    )
+
+
 def render_dots(
     centres_xy_px: Sequence[tuple[float, float]],
     radius_px: float,

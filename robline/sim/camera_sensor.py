@@ -22,13 +22,12 @@ comes from the camera's own stream of the cell's seed, so images never shift the
 
 from __future__ import annotations
 
-import cv2
 import numpy as np
 
 from robline.cell.spec import WORLD, CellSpec, ToolSpec
 from robline.geometry import inv
 from robline.sensors.camera import CameraModel
-from robline.sim.camera import SUPERSAMPLE, coverage
+from robline.sim.camera import blurred_coverage
 from robline.sim.state import TrueState
 from robline.sim.world import root_of
 
@@ -123,13 +122,7 @@ class VirtualCamera:
         for name, x_v, y_v, z_v in self.dots_in_view():
             x, y = m.vision_to_pixel(x_v, y_v)
             r_px = self._dots[name] / m.pixel_size_xy[0]
-            c = coverage((h, w), (x, y), r_px, r_px / m.pixel_ratio, SUPERSAMPLE)
-            sigma = self._blur(z_v)
-            if sigma > 0:  # as robline.sim.camera.render_dots: kernel to +-4 sigma
-                k = 2 * int(np.ceil(4.0 * sigma)) + 1
-                c = cv2.GaussianBlur(
-                    c, (k, k), sigmaX=sigma, sigmaY=sigma, borderType=cv2.BORDER_REPLICATE
-                )
+            c = blurred_coverage((h, w), (x, y), r_px, r_px / m.pixel_ratio, self._blur(z_v))
             cov = np.maximum(cov, c)
         img = o.background + (o.foreground - o.background) * cov
         if o.noise_sigma > 0:

@@ -27,7 +27,11 @@ tilted views the tilts are not determined and the fit refuses (`check_rank`).
 
 The fit is Gauss-Newton on (P1) over every view, started from the database's camera and
 pattern, with the exact Jacobian (the rotations re-centred at each step), and standard
-uncertainties from the Jacobian and the residual variance. Units [m], [rad].
+uncertainties from the Jacobian and the residual variance. Given the readings' noise
+(`ReadingNoise`), it is generalised least squares: each view's readings weighted by their
+covariance, the robot's shift and turn shared by its dots (a turn moves each dot by its
+lever from the flange) and each dot's own centroid noise. A dot a view did not read (NaN:
+out of view) is left out. Units [m], [rad].
 """
 
 from __future__ import annotations
@@ -85,6 +89,14 @@ class CameraPoseFit:
         return self.T_m_pattern[:3, 3].copy()
 
 
+def _skew(v: np.ndarray) -> np.ndarray:
+    """[v]x for the last axis of `v` (..., 3) -> (..., 3, 3)."""
+    S = np.zeros((*v.shape[:-1], 3, 3))
+    S[..., 0, 1], S[..., 0, 2], S[..., 1, 2] = -v[..., 2], v[..., 1], -v[..., 0]
+    S[..., 1, 0], S[..., 2, 0], S[..., 2, 1] = v[..., 2], -v[..., 1], v[..., 0]
+    return S
+
+
 def _residuals_and_jacobian(
     R: np.ndarray,
     ab: np.ndarray,
@@ -110,33 +122,55 @@ def _residuals_and_jacobian(
     pred = u @ R  # rows R^T u
     r = (pred[..., :2] - ab[None, None, :] - seen).reshape(-1)
 
-    def skew(v: np.ndarray) -> np.ndarray:
-        S = np.zeros((*v.shape[:-1], 3, 3))
-        S[..., 0, 1], S[..., 0, 2], S[..., 1, 2] = -v[..., 2], v[..., 1], -v[..., 0]
-        S[..., 1, 0], S[..., 2, 0], S[..., 2, 1] = v[..., 2], -v[..., 1], v[..., 0]
-        return S
-
     A = np.einsum("ji,kjl->kil", R, R_k.transpose(0, 2, 1))  # R^T R_k^T, (N, 3, 3)
     J = np.zeros((n, m, 2, 11))
-    J[..., :3] = np.einsum("ji,kmjl->kmil", R, skew(u))[..., :2, :]
+    J[..., :3] = np.einsum("ji,kmjl->kmil", R, _skew(u))[..., :2, :]
     J[..., 0, 3] = -1.0
     J[..., 1, 4] = -1.0
-    J[..., 5:8] = -np.einsum("kij,mjl->kmil", A, skew(q))[..., :2, :]
+    J[..., 5:8] = -np.einsum("kij,mjl->kmil", A, _skew(q))[..., :2, :]
     J[..., 8:] = np.broadcast_to(A[:, None, :2, :], (n, m, 2, 3))
     return r, J.reshape(n * m * 2, 11)
 
 
-def _whitening(m: int, noise: tuple[float, float] | None) -> np.ndarray | None:
-    """W with W^T W = Sigma^-1 (up to scale) for a view's 2M readings, Sigma = shared^2
-    (1 1^T (x) I2) + own^2 I (None without `noise`, or with one dot)."""
-    if noise is None or m < 2:
-        return None
-    shared, own = noise
-    if own <= 0.0:
-        raise CalibrationError("camera pose: a dot's own noise must be positive")
-    S = shared**2 * np.kron(np.ones((m, m)), np.eye(2)) + own**2 * np.eye(2 * m)
-    L = np.linalg.cholesky(np.linalg.inv(S))
-    W: np.ndarray = L.T * own  # scaled: a dot's own error keeps its unit
+@dataclass(frozen=True)
+class ReadingNoise:
+    """What a view's readings are uncertain by, for the fit's weights: the robot's
+    repeatability as a standard deviation of the flange's position per axis `position` [m]
+    and of its orientation per axis `rotation` [rad] (both in the base axes, a view's error
+    shared by its dots), and each dot's own centroid noise per axis `own` [m]."""
+
+    position: float
+    own: float
+    rotation: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not self.own > 0.0 or self.position < 0.0 or self.rotation < 0.0:
+            raise CalibrationError(
+                "camera pose: a dot's own noise must be positive and the robot's not negative"
+            )
+
+
+def _whitening(
+    noise: ReadingNoise, R: np.ndarray, R_k: np.ndarray, pts: np.ndarray, present: np.ndarray
+) -> np.ndarray:
+    """W_k (N, 2M, 2M) with W_k^T W_k = Sigma_k^-1 over the readings of the dots `present`
+    in view k ((N, M) bool; zero rows and columns for the others), scaled so that a dot's
+    own error keeps its unit. Sigma_k = own^2 I + J_k diag(sp^2 I3, sr^2 I3) J_k^T, J_k the
+    readings' derivative in the flange's error: a shift dp of the flange moves every dot
+    by -R^T R_k^T dp, a turn exp([w]) R_k about its origin by R^T R_k^T [x_kj]x w, x_kj =
+    d + Rp P_j - p_k the dot from the flange (`pts`, (N, M, 3) in m)."""
+    n, m = pts.shape[:2]
+    A = np.einsum("ji,kjl->kil", R, R_k.transpose(0, 2, 1))[:, :2, :]  # (R^T R_k^T)_xy
+    J = np.zeros((n, m, 2, 6))
+    J[..., :3] = -A[:, None]
+    J[..., 3:] = np.einsum("kil,kmlj->kmij", A, _skew(pts))
+    J = J.reshape(n, 2 * m, 6)
+    D = np.array([noise.position**2] * 3 + [noise.rotation**2] * 3)
+    W = np.zeros((n, 2 * m, 2 * m))
+    for k in range(n):
+        i = np.flatnonzero(np.repeat(present[k], 2))
+        S = (J[k, i] * D) @ J[k, i].T + noise.own**2 * np.eye(len(i))
+        W[k][np.ix_(i, i)] = np.linalg.cholesky(np.linalg.inv(S)).T * noise.own
     return W
 
 
@@ -146,17 +180,18 @@ def fit_camera_pose(
     T_e_v0: np.ndarray,
     T_m_p0: np.ndarray,
     pattern: np.ndarray | None = None,
-    noise: tuple[float, float] | None = None,
+    noise: ReadingNoise | None = None,
 ) -> CameraPoseFit:
     """Fit (P1) to the reported flange poses `T_m_e` (4x4, m) and each view's readings
-    `dots_v` ((X, Y) in v [m] of each dot of the pattern, in the pattern's order) from the
+    `dots_v` ((X, Y) in v [m] of each dot of the pattern, in the pattern's order; NaN for a
+    dot the view did not see) from the
     camera `T_e_v0` and the pattern's pose `T_m_p0` (4x4, m) [m] (the database's;
     `T_e_v0`'s origin along its view is kept). `pattern` (M, 3): the dots in the pattern's
     frame [m] (None: one dot at its origin; the pattern's rotation is then not fitted).
-    `noise` (shared, per dot) [m]: the standard deviation of a view's error common to its
-    dots (the robot's repeatability) and of each dot's own (its centroid's): the readings
-    are then weighted by their covariance, so that the dots' differences, which the robot's
-    error leaves alone, count as much as they know (None: equal weights).
+    `noise`: the robot's repeatability (a view's error, shared by its dots) and each dot's
+    own: the readings are then weighted by their covariance per view (generalised least
+    squares), so that the dots' differences, which the robot's shift leaves alone, count as
+    much as they know (None: equal weights).
     CalibrationError if the views do not determine every unknown (named) or the fit does
     not converge."""
     P = np.zeros((1, 3)) if pattern is None else np.asarray(pattern, dtype=float).reshape(-1, 3)
@@ -165,9 +200,15 @@ def fit_camera_pose(
     if n != len(dots_v) or seen.size != 2 * n * m or n < 4:
         raise CalibrationError(
             f"camera pose: {n} views, {len(dots_v)} sets of readings of {m} dot(s); the fit "
-            "needs every dot in every view, and at least 4 views"
+            "needs a reading (or NaN) of every dot in every view, and at least 4 views"
         )
     seen = seen.reshape(n, m, 2)
+    present = np.isfinite(seen).all(axis=2)
+    if not present.any(axis=1).all():
+        k = int(np.flatnonzero(~present.any(axis=1))[0])
+        raise CalibrationError(f"camera pose: view {k + 1} has no reading of any dot")
+    seen = np.where(present[..., None], seen, 0.0)
+    rows = np.repeat(present, 2, axis=1).reshape(-1)  # the readings there are
     R_k = np.array([np.asarray(T)[:3, :3] for T in T_m_e])
     p_k = np.array([np.asarray(T)[:3, 3] for T in T_m_e])
     R, t0 = np.asarray(T_e_v0)[:3, :3].copy(), np.asarray(T_e_v0)[:3, 3]
@@ -175,15 +216,17 @@ def fit_camera_pose(
     ab = np.zeros(2)
     keep = list(range(5)) + ([5, 6, 7] if m > 1 else []) + [8, 9, 10]
     names = [NAMES[i] for i in keep]
-    W = _whitening(m, noise)
+    W = None
+    if noise is not None:  # the weights from the database's camera and pattern
+        pts0 = d[None, None, :] + (P @ Rp.T)[None, :, :] - p_k[:, None, :]
+        W = _whitening(noise, R, R_k, pts0, present)
 
     def residuals_and_jacobian() -> tuple[np.ndarray, np.ndarray]:
         r, J = _residuals_and_jacobian(R, ab, Rp, d, t0, R_k, p_k, P, seen)
-        if W is None:
-            return r, J
-        rw = np.einsum("ij,kj->ki", W, r.reshape(n, 2 * m)).reshape(-1)
-        Jw = np.einsum("ij,kjl->kil", W, J.reshape(n, 2 * m, 11)).reshape(-1, 11)
-        return rw, Jw
+        if W is not None:
+            r = np.einsum("kij,kj->ki", W, r.reshape(n, 2 * m)).reshape(-1)
+            J = np.einsum("kij,kjl->kil", W, J.reshape(n, 2 * m, 11)).reshape(-1, 11)
+        return r[rows], J[rows]
 
     r, J = residuals_and_jacobian()
     check_rank(J[:, keep], names)
@@ -207,7 +250,7 @@ def fit_camera_pose(
     dof = max(1, len(r) - len(keep))
     cov = float(r @ r) / dof * np.linalg.inv(Jk.T @ Jk)
     if W is not None:  # the residual in metres, not whitened
-        r = _residuals_and_jacobian(R, ab, Rp, d, t0, R_k, p_k, P, seen)[0]
+        r = _residuals_and_jacobian(R, ab, Rp, d, t0, R_k, p_k, P, seen)[0][rows]
     T = np.eye(4)
     T[:3, :3], T[:3, 3] = R, t0 + R @ np.array([ab[0], ab[1], 0.0])
     A = R[:2, :2]  # the origin's x, y in e move by R (da, db, 0)
@@ -229,4 +272,4 @@ def fit_camera_pose(
     )
 
 
-__all__ = ["CameraPoseFit", "fit_camera_pose"]
+__all__ = ["CameraPoseFit", "ReadingNoise", "fit_camera_pose"]

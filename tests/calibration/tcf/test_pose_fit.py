@@ -10,7 +10,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from robline.calibration.tcf.pose_fit import fit_camera_pose
+from robline.calibration.tcf.pose_fit import ReadingNoise, fit_camera_pose
 from robline.errors import CalibrationError
 from robline.geometry import pose, rot_x, rot_z, trans
 
@@ -124,9 +124,63 @@ def test_a_dot_pattern_gives_the_turn_and_its_own_pose() -> None:
         T_E_V0,
         trans(*DOT),
         P,
-        noise=(8e-6, 0.35e-6),
+        noise=ReadingNoise(position=8e-6, own=0.35e-6),
     )
     assert three.std_theta < one.std_theta / 3 and three.std_tilt < one.std_tilt / 3
     for fit in (one, three):
         R = T_true[:3, :3].T @ fit.T_e_v[:3, :3]
         assert abs(math.atan2(R[1, 0], R[0, 0])) < K_SIGMA * fit.std_theta
+
+
+def test_a_dot_not_read_in_a_view_is_left_out() -> None:
+    """A pattern dot out of view (NaN) in some views: the pose still exact without noise;
+    a view that read no dot at all is refused, named."""
+    T_true = true_camera()
+    P = np.array([[0.0, 0.0, 0.0], [6e-3, 0.0, 0.0], [0.0, 4e-3, 0.0]])
+    T_m_p = pose(rot_z(math.radians(2.0)), DOT)
+    dots = [T_m_p[:3, :3] @ p + DOT for p in P]
+    T_m_e = views(tilts=True)
+    seen = [list(v) for v in readings(T_m_e, T_true, dots=dots)]
+    for k in (2, 7, 11):
+        seen[k][1] = (math.nan, math.nan)
+    noise = ReadingNoise(position=8e-6, own=0.35e-6, rotation=3e-5)
+    fit = fit_camera_pose(T_m_e, seen, T_E_V0, trans(*DOT), P, noise=noise)
+    assert np.abs(fit.T_e_v - T_true).max() < EXACT_TOL
+    assert np.abs(fit.T_m_pattern - T_m_p).max() < EXACT_TOL
+    seen[4] = [(math.nan, math.nan)] * 3
+    with pytest.raises(CalibrationError, match="view 5 has no reading"):
+        fit_camera_pose(T_m_e, seen, T_E_V0, trans(*DOT), P, noise=noise)
+
+
+def test_the_robots_turn_in_the_weights_covers_the_error() -> None:
+    """Readings with the robot's shift and turn per view (its turn moves each dot by its
+    lever from the flange): weighted by that covariance, the error is within the fit's
+    standard uncertainties."""
+    T_true = true_camera()
+    P = np.array([[i * 2.5e-3, j * 2.5e-3, 0.0] for j in range(3) for i in range(4)])
+    T_m_p = pose(rot_z(math.radians(2.0)), DOT)
+    dots = [T_m_p[:3, :3] @ p + DOT for p in P]
+    T_m_e = views(tilts=True, n=30)
+    rng = np.random.default_rng(11)
+    sp, sr, own = 8e-6, 2.8e-5, 0.5e-6
+    seen = []
+    for T in T_m_e:  # the robot really at T perturbed, the readings of where it is
+        d = rng.standard_normal(6)
+        T_real = pose(pin.exp3(d[3:] * sr) @ T[:3, :3], T[:3, 3] + d[:3] * sp)
+        seen.append(
+            [
+                tuple(
+                    (np.linalg.inv(T_real @ T_true) @ np.append(x, 1.0))[:2] + rng.normal(0, own, 2)
+                )
+                for x in dots
+            ]
+        )
+    fit = fit_camera_pose(
+        T_m_e, seen, T_E_V0, trans(*DOT), P, noise=ReadingNoise(sp, own, rotation=sr)
+    )
+    R = T_true[:3, :3].T @ fit.T_e_v[:3, :3]
+    assert abs(math.atan2(R[1, 0], R[0, 0])) < K_SIGMA * fit.std_theta
+    tilt = math.acos(min(1.0, float(fit.T_e_v[:3, 2] @ T_true[:3, 2])))
+    assert tilt < K_SIGMA * fit.std_tilt
+    d_xy = fit.T_e_v[:2, 3] - T_true[:2, 3]
+    assert np.all(np.abs(d_xy) < K_SIGMA * np.asarray(fit.std_xy))
