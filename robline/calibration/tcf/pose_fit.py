@@ -161,10 +161,10 @@ def _whitening(
     d + Rp P_j - p_k the dot from the flange (`pts`, (N, M, 3) in m)."""
     n, m = pts.shape[:2]
     A = np.einsum("ji,kjl->kil", R, R_k.transpose(0, 2, 1))[:, :2, :]  # (R^T R_k^T)_xy
-    J = np.zeros((n, m, 2, 6))
-    J[..., :3] = -A[:, None]
-    J[..., 3:] = np.einsum("kil,kmlj->kmij", A, _skew(pts))
-    J = J.reshape(n, 2 * m, 6)
+    J4 = np.zeros((n, m, 2, 6))
+    J4[..., :3] = -A[:, None]
+    J4[..., 3:] = np.einsum("kil,kmlj->kmij", A, _skew(pts))
+    J = J4.reshape(n, 2 * m, 6)
     D = np.array([noise.position**2] * 3 + [noise.rotation**2] * 3)
     W = np.zeros((n, 2 * m, 2 * m))
     for k in range(n):
