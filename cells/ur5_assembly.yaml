@@ -103,6 +103,21 @@ frames:
   # calibration devices
   cal_plate: {kind: fixture, xyz: [500, -50, 2], shape: {box: [60, 60, 4]}}
   cal_dot:   {kind: feature, parent: cal_plate, xyz: [0, 0, 2]}
+  # a 4 x 3 grid of dots 2.5 mm apart on the plate, for the camera TCF as a whole pose
+  # (camera_tcf with method: pose): its dots are the features under cal_grid
+  cal_grid:  {kind: frame, parent: cal_plate, xyz: [-22.5, -20, 2]}
+  cal_grid_01: {kind: feature, parent: cal_grid, xyz: [0, 0, 0]}
+  cal_grid_02: {kind: feature, parent: cal_grid, xyz: [2.5, 0, 0]}
+  cal_grid_03: {kind: feature, parent: cal_grid, xyz: [5, 0, 0]}
+  cal_grid_04: {kind: feature, parent: cal_grid, xyz: [7.5, 0, 0]}
+  cal_grid_05: {kind: feature, parent: cal_grid, xyz: [0, 2.5, 0]}
+  cal_grid_06: {kind: feature, parent: cal_grid, xyz: [2.5, 2.5, 0]}
+  cal_grid_07: {kind: feature, parent: cal_grid, xyz: [5, 2.5, 0]}
+  cal_grid_08: {kind: feature, parent: cal_grid, xyz: [7.5, 2.5, 0]}
+  cal_grid_09: {kind: feature, parent: cal_grid, xyz: [0, 5, 0]}
+  cal_grid_10: {kind: feature, parent: cal_grid, xyz: [2.5, 5, 0]}
+  cal_grid_11: {kind: feature, parent: cal_grid, xyz: [5, 5, 0]}
+  cal_grid_12: {kind: feature, parent: cal_grid, xyz: [7.5, 5, 0]}
   tablet:    {kind: fixture, xyz: [500, 50, 5], shape: {box: [150, 150, 10]}}
   tablet_ref: {kind: reference, parent: tablet, xyz: [0, 0, 5], device: tablet}   # D: on the face, Z out of it
 

@@ -17,6 +17,7 @@ from robline.calibration.rigid.result import RigidBodyResult
 from robline.calibration.rigid.stage import RigidBodyStage
 from robline.calibration.tcf.camera_result import CameraTcfResult
 from robline.calibration.tcf.camera_stage import CameraTcfStage
+from robline.calibration.tcf.pose_result import CameraPoseResult
 from robline.calibration.tcf.tablet_result import TabletTcfResult
 from robline.calibration.tcf.tablet_stage import TabletTcfStage
 from robline.calibration.tcf.z_result import TcfZResult
@@ -29,10 +30,13 @@ STAGES: dict[str, type[CalibrationStage]] = {
     for cls in (TcfZStage, CameraTcfStage, TabletTcfStage, RigidBodyStage, LocalMapStage)
 }
 
-#: stage name -> the type of its result (`StageResult`)
-RESULTS: dict[str, type[StageResult]] = {
-    cls.stage: cls
-    for cls in (TcfZResult, CameraTcfResult, TabletTcfResult, RigidBodyResult, LocalMapResult)
+#: stage name -> the types of its results (`StageResult`; camera_tcf's by its method)
+RESULTS: dict[str, tuple[type[StageResult], ...]] = {
+    "tcf_z": (TcfZResult,),
+    "camera_tcf": (CameraTcfResult, CameraPoseResult),
+    "tablet_tcf": (TabletTcfResult,),
+    "rigid_body": (RigidBodyResult,),
+    "local_map": (LocalMapResult,),
 }
 
 #: the stages the task language knows of, in the order the paper runs them
@@ -59,10 +63,15 @@ def result_of(data: Any) -> StageResult | None:
     stage's, or an older robline's record)."""
     if not isinstance(data, dict) or data.get("stage") not in RESULTS:
         return None
-    try:
-        return RESULTS[data["stage"]].from_data(data)
-    except CalibrationError:
-        return None
+    kinds = RESULTS[data["stage"]]
+    if data["stage"] == "camera_tcf":  # the whole pose, or the paper's x, y, theta
+        kinds = kinds[1:] if data.get("method") == "pose" else kinds[:1]
+    for kind in kinds:
+        try:
+            return kind.from_data(data)
+        except CalibrationError:
+            continue
+    return None
 
 
 __all__ = ["PLANNED_STAGES", "RESULTS", "STAGES", "get_stage", "result_of"]

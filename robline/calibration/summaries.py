@@ -11,6 +11,7 @@ from robline.calibration.local_map.result import LocalMapResult
 from robline.calibration.results import StageResult
 from robline.calibration.rigid.result import RigidBodyResult
 from robline.calibration.tcf.camera_result import CameraTcfResult
+from robline.calibration.tcf.pose_result import CameraPoseResult
 from robline.calibration.tcf.tablet_result import TabletTcfResult
 from robline.calibration.tcf.z_result import TcfZResult
 
@@ -53,6 +54,15 @@ def summary(result: StageResult) -> str:
             + f"; fit std x {lsq.std[0] * TO_MM:.4f} y {lsq.std[1] * TO_MM:.4f} mm"
             + (f" theta {lsq.std[2] * TO_DEG:.4f} deg" if angle else "")
             + f"; residual {lsq.residual_rms * TO_MM:.4f} mm"
+        )
+    if isinstance(result, CameraPoseResult):
+        T = np.asarray(result.new)
+        return (
+            f"camera_tcf {result.tool} (pose): {len(result.readings)} views of "
+            f"{len(result.dots)} dots; x {T[0, 3] * TO_MM:.4f} y {T[1, 3] * TO_MM:.4f} z "
+            f"{T[2, 3] * TO_MM:.4f} mm; fit std x {result.std[0] * TO_MM:.4f} y "
+            f"{result.std[1] * TO_MM:.4f} mm theta {result.std[2] * TO_DEG:.4f} tilt "
+            f"{result.std[3] * TO_DEG:.4f} deg; residual {result.residual_rms * TO_MM:.4f} mm"
         )
     return result.stage
 

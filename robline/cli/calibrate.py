@@ -27,6 +27,7 @@ EPILOG = """\
 examples:
   robline calibrate camera_tcf --db scara.db                 the camera TCF (x, y, theta)
   robline calibrate camera_tcf --db scara.db -o repeats=5 -o extra=0 --dry-run
+  robline calibrate camera_tcf --db ur5.db -o method=pose    the whole camera pose (six axes)
   robline calibrate tablet_tcf --tool vacuum --db scara.db   the vacuum TCF on the tablet
   robline db history --db scara.db                           each run with its statistics
   robline calibrate tcf_z --db ur5.db --from cal_dot          start with the camera above cal_dot
@@ -38,6 +39,9 @@ Options (-o KEY=VALUE, the same as a task's calibrate step; lengths mm, angles d
   camera_tcf: tool, dot, repeats (10), move (8 mm), angle (120), extra (45), spread,
               method (lsq | closed_form), speed (50%), view_margin (1.5 mm),
               max_std {xy, theta}, max_change {xy, theta}, max_residual
+              method pose (a six-axis arm: x, y, z and three angles from a dot grid in
+              tilted views): tool, pattern (cal_grid), views (30), tilt (25), depth (5 mm),
+              across (0.8 mm), speed, max_std {xy, theta}, max_change, max_residual
   tablet_tcf: tool, probe, tablet, repeats (10), move (20 mm), angle (90), extra (20),
               spread, turn_probe (true), hover (2 mm), edge_margin (10 mm), method, speed (80%),
               max_std {xy}, max_change {xy}, max_residual

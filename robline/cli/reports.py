@@ -16,9 +16,11 @@ from robline.calibration.results import StageResult
 from robline.calibration.rigid.result import RigidBodyResult
 from robline.calibration.summaries import summary
 from robline.calibration.tcf.camera_result import CameraTcfResult
+from robline.calibration.tcf.pose_result import CameraPoseResult
 from robline.calibration.tcf.tablet_result import TabletTcfResult
 from robline.calibration.tcf.z_result import TcfZResult
 from robline.cli.format import table
+from robline.geometry.se3 import matrix_to_rpy
 
 TO_MM, TO_DEG = 1e3, 180.0 / math.pi  #: SI -> mm, rad -> deg (robline.geometry.MM is 1e-3)
 
@@ -82,6 +84,36 @@ def tcf_report(r: CameraTcfResult | TabletTcfResult) -> list[str]:
     )
     lines.append(_times(r))
     return lines
+
+
+def pose_report(r: CameraPoseResult) -> list[str]:
+    """camera_tcf with method pose: the whole camera TCF, old -> new, its uncertainties,
+    the focus, gates, times."""
+    new, old = np.asarray(r.new), np.asarray(r.old)
+
+    def row(label: str, T: np.ndarray) -> list[str]:
+        rpy = matrix_to_rpy(T[:3, :3])
+        return [label, *(f"{v * TO_MM:.4f}" for v in T[:3, 3])] + [f"{a * TO_DEG:.4f}" for a in rpy]
+
+    heads = ["", "x [mm]", "y [mm]", "z [mm]", "roll [deg]", "pitch [deg]", "yaw [deg]"]
+    n_read = sum(len(v.read) for v in r.readings)
+    std = r.std
+    return [
+        (
+            f"camera_tcf (pose) camera TCF of {r.tool!r}: {len(r.readings)} tilted views of the "
+            f"{len(r.dots)} dots of {r.pattern!r} ({n_read} read), weighted least squares; z from "
+            "the dots' blur against their depth"
+        ),
+        table(heads, [row("written", new), row("was", old)], right=list(range(1, 7))),
+        (
+            f"moved {r.change[0] * TO_MM:.4f} mm, {r.change[1] * TO_DEG:.4f} deg; fit std x "
+            f"{std[0] * TO_MM:.4f} y {std[1] * TO_MM:.4f} mm theta {std[2] * TO_DEG:.4f} deg tilt "
+            f"{std[3] * TO_DEG:.4f} deg; residual {r.residual_rms * TO_MM:.4f} mm RMS; focus "
+            f"{r.focus[0] * TO_MM:+.4f} mm along the view (mismatch {r.focus[1]:.3f} px²)"
+        ),
+        "gates passed: " + "; ".join(r.gates),
+        _times(r),
+    ]
 
 
 def z_report(r: TcfZResult) -> list[str]:
@@ -273,6 +305,8 @@ def report(result: StageResult) -> list[str]:
     """The lines `robline calibrate` prints for a stage's result, chosen by its type."""
     if isinstance(result, (CameraTcfResult, TabletTcfResult)):
         return tcf_report(result)
+    if isinstance(result, CameraPoseResult):
+        return pose_report(result)
     if isinstance(result, TcfZResult):
         return z_report(result)
     if isinstance(result, RigidBodyResult):
@@ -293,6 +327,7 @@ __all__ = [
     "calibration_summary",
     "map_report",
     "plain_json",
+    "pose_report",
     "report",
     "rigid_report",
     "summary",

@@ -31,7 +31,13 @@ NO_ROBOT_ERRORS = {
 def scara_spec(robot_errors: bool = True, **sections: dict[str, Any]) -> CellFile:
     """The SCARA cell file; `robot_errors` False zeroes the kinematic errors; `sections`
     replace (merge into) parts of its simulation section."""
-    cell = load_cell_file(CELLS / "scara_assembly.yaml")
+    return cell_spec("scara_assembly", robot_errors, **sections)
+
+
+def cell_spec(name: str, robot_errors: bool = True, **sections: dict[str, Any]) -> CellFile:
+    """A shipped cell file (`cells/NAME.yaml`); `robot_errors` False zeroes the kinematic
+    errors; `sections` replace (merge into) parts of its simulation section."""
+    cell = load_cell_file(CELLS / f"{name}.yaml")
     sim = copy.deepcopy(dict(cell.simulation))
     if not robot_errors:
         sim["robot"] = dict(NO_ROBOT_ERRORS)
@@ -42,12 +48,14 @@ def scara_spec(robot_errors: bool = True, **sections: dict[str, Any]) -> CellFil
 
 class Rig:
     """A fresh database of a cell file's spec, the cell's robot and the file's virtual cell
-    (its nominal spec and simulation section) at the SCARA's home."""
+    (its nominal spec and simulation section) at the SCARA's home (`parked`: at the cell's
+    own home)."""
 
-    def __init__(self, tmp_path: Path, cell: CellFile, seed: int) -> None:
+    def __init__(self, tmp_path: Path, cell: CellFile, seed: int, parked: bool = False) -> None:
         self.db = CellDatabase.create(tmp_path / f"cell{seed}.db", cell.spec)
         self.robot = CellRobot(self.db)
-        self.cell = VirtualCell(cell.spec, cell.simulation, seed=seed, q0=SCARA_HOME)
+        q0 = self.robot.parked if parked else SCARA_HOME  # parked: the cell's home
+        self.cell = VirtualCell(cell.spec, cell.simulation, seed=seed, q0=q0)
 
     def context(self, controller: bool = True) -> StageContext:
         return StageContext(

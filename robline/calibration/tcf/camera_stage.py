@@ -22,7 +22,8 @@ Before any motion: every configuration is reachable, the set-up is not degenerat
 (move, turn; `tcf_math.check_triple`) and the dot is predicted inside the view with
 `view_margin` to spare. Each repeat is solved in closed form (`tcf_math.camera_tcf`);
 all configurations of all repeats together by least squares (`tcf_lsq.fit_camera_tcf`,
-with uncertainties). `method` picks what is written (default `lsq`); the gates
+with uncertainties). `method` picks what is written (default `lsq`; `pose`: the whole
+pose from a dot pattern in tilted views on a six-axis arm, `pose_plan`); the gates
 (`robline.calibration.gates`) accept or reject it. z is not measured here (the
 `tcf_z` stage's job): the database's z is kept. The dot is located (`dot_m` in the
 correction's data) where the written TCF puts it at configuration 1's orientation; a later
@@ -60,6 +61,7 @@ from robline.calibration.tcf.camera_result import (
     camera_correction,
 )
 from robline.calibration.tcf.closed_form import MAX_TILT, MIN_MOVE, MIN_ROTATION, check_triple
+from robline.calibration.tcf.pose_stage import check_pose, run_pose
 from robline.errors import CalibrationError, CameraError, DotAtBorderError
 from robline.geometry import se3
 from robline.plan.targets import lift, tcf_on_target
@@ -289,11 +291,15 @@ class CameraTcfStage(CalibrationStage):
     name = "camera_tcf"
 
     def check(self, options: Mapping[str, Any], context: StageContext) -> np.ndarray:
+        if options.get("method") == "pose":  # the whole pose (pose_plan)
+            return check_pose(options, context)
         setup = plan_camera(options, context)
         _check_moves(context, setup)
         return setup.q_retract
 
     def run(self, options: Mapping[str, Any], context: StageContext) -> Correction:
+        if options.get("method") == "pose":
+            return run_pose(options, context)
         ctrl = context.running("camera_tcf")
         t_start = time.perf_counter()
         setup = plan_camera(options, context)

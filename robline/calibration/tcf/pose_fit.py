@@ -176,7 +176,7 @@ def _whitening(
 
 def fit_camera_pose(
     T_m_e: Sequence[np.ndarray],
-    dots_v: Sequence[Sequence[tuple[float, float]]],
+    dots_v: Sequence[Sequence[tuple[float, float]]] | np.ndarray,
     T_e_v0: np.ndarray,
     T_m_p0: np.ndarray,
     pattern: np.ndarray | None = None,
