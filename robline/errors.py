@@ -13,6 +13,7 @@ This module imports nothing of robline.
     ├── TaskFileError                             file:line:col of a task script (all of them)
     │   └── TaskScriptError (also ValueError)     a TaskScript built inconsistently
     ├── DatabaseError
+    │   ├── ConflictError                         a write from a stale revision, what changed
     │   ├── FrameNotFoundError
     │   └── RevisionNotFoundError
     ├── RobotModelError
@@ -39,7 +40,40 @@ This module imports nothing of robline.
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
+
+#: the most of a user's value an error message quotes [characters]
+EXCERPT = 60
+
+
+def excerpt(value: object, limit: int = EXCERPT) -> str:
+    """`repr(value)` for a message, cut to `limit` characters with its length said (a
+    message quotes a short excerpt of a value, never a whole file or a huge number)."""
+    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 200:
+        return f"an integer of {value.bit_length()} bits"
+    if isinstance(value, str) and len(value) > limit:
+        return f"{value[: limit - 5]!r}... ({len(value)} characters)"
+    try:
+        text = repr(value)
+    except ValueError:  # an integer past Python's digit limit
+        return f"a value of type {type(value).__name__}"
+    if len(text) <= limit:
+        return text
+    return f"{text[: limit - 1]}... ({len(text)} characters)"
+
+
+#: a quoted value in a message: after a space or bracket, to a quote not followed by a letter
+_QUOTED = re.compile(r"(?<![\w])'([^'\n]{" + str(EXCERPT + 1) + r",})'(?![A-Za-z])")
+
+
+def shortened(message: str) -> str:
+    """`message` with every quoted value longer than `EXCERPT` cut (a name or value a user
+    wrote, quoted by a check that did not cut it), and on one line."""
+    text = " ".join(message.splitlines()) if "\n" in message else message
+    return _QUOTED.sub(
+        lambda m: f"'{m.group(1)[: EXCERPT - 3]}...' ({len(m.group(1))} characters)", text
+    )
 
 
 class RoblineError(Exception):
@@ -69,6 +103,7 @@ class CellFileError(RoblineError):
     """A cell file is malformed: one line `file:line:col: message`."""
 
     def __init__(self, message: str, mark: SourceMark | None = None) -> None:
+        message = shortened(message)
         self.message = message
         self.mark = mark
         super().__init__(f"{mark}: {message}" if mark is not None else message)
@@ -101,7 +136,7 @@ class TaskFileError(RoblineError):
             key = (mark.file, mark.line, mark.col)
             if key not in seen:
                 seen.add(key)
-                kept.append((mark, message))
+                kept.append((mark, shortened(message)))
         self.errors = sorted(kept, key=lambda e: (e[0].file, e[0].line, e[0].col))
         super().__init__("\n".join(f"{mark}: {message}" for mark, message in self.errors))
 
@@ -115,6 +150,15 @@ class TaskScriptError(TaskFileError, ValueError):
 
 class DatabaseError(RoblineError):
     """The cell database cannot do what was asked (missing file, bad schema, conflict)."""
+
+
+class ConflictError(DatabaseError):
+    """A write computed from revision `base` would undo a later change of the same frames:
+    `changed` = [(revision, source, reason, frame)] of those changes."""
+
+    def __init__(self, message: str, base: int, changed: list[tuple[int, str, str, str]]) -> None:
+        super().__init__(message)
+        self.base, self.changed = base, changed
 
 
 class FrameNotFoundError(DatabaseError):

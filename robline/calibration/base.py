@@ -106,12 +106,20 @@ class CalibrationStage(ABC):
         """Measure on the controller and compute the correction."""
 
 
-def apply_correction(db: CellDatabase, correction: Correction) -> int:
+def apply_correction(db: CellDatabase, correction: Correction, base: int | None = None) -> int:
     """Apply a correction (poses and region models) in one transaction with its history
-    entry; the new revision."""
+    entry; the new revision. `base`: the revision the stage started from (the head when it
+    read the frames): if a later revision changed a frame the correction writes, nothing is
+    written (`ConflictError`: the correction would undo it); changes of other frames are
+    kept (`CellDatabase.apply`)."""
     data = {"stage": correction.stage, **correction.data}
     return db.apply(
-        correction.changes, "calibration", correction.reason, data, models=correction.models or None
+        correction.changes,
+        "calibration",
+        correction.reason,
+        data,
+        models=correction.models or None,
+        base=base,
     )
 
 

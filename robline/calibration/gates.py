@@ -13,6 +13,7 @@ is taken as `ACCURACY_PER_REPEATABILITY` times its repeatability.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -49,7 +50,8 @@ class RobotScale:
         """`g` scaled: the scatter by the repeatability, the change by the accuracy, the
         residual by `residual`."""
         r = self.accuracy if residual == "accuracy" else self.repeatability
-        return Gates(
+        return dataclasses.replace(
+            g,
             std_xy=g.std_xy * self.repeatability,
             std_theta=g.std_theta * self.repeatability,
             change_xy=g.change_xy * self.accuracy,
@@ -61,15 +63,34 @@ class RobotScale:
 TO_MM, TO_DEG = 1e3, 180.0 / math.pi  #: SI -> mm, rad -> deg (robline.geometry.MM is 1e-3)
 
 
+def _fmt(v: float) -> str:
+    """A gate's value or limit: four decimals, or four significant digits below 0.001."""
+    return f"{v:.4f}" if abs(v) >= 1e-3 or v == 0 else f"{v:.4g}"
+
+
 def check_gates(
-    stage: str, gates: Gates, std: Sequence[float] | None, change: Sequence[float], residual: float
+    stage: str,
+    gates: Gates,
+    std: Sequence[float] | None,
+    change: Sequence[float],
+    residual: float,
+    fit_std: Sequence[float] | None = None,
 ) -> list[str]:
     """Raise `CalibrationError` naming every failed gate; else the passed gates as text.
 
-    `std` (x, y[, theta]) population standard deviations of the repeats [m, rad] (None:
-    a single repeat, not gated); `change` (dxy, dtheta) from the database's value [m,
-    rad] (dtheta may be NaN for a tool without an angle); `residual` RMS [m].
+    `std` (x, y[, theta]) population standard deviations of the repeats [m, rad] (None: a
+    single repeat: refused, as its scatter cannot be checked, unless `gates.std_unchecked`
+    says the user accepts that, which the passed gates then record); `change` (dxy, dtheta)
+    from the database's value [m, rad] (dtheta may be NaN for a tool without an angle);
+    `residual` RMS [m]; `fit_std` (x, y[, theta]) the fit's own standard uncertainties,
+    gated by `gates.fit_limits`.
     """
+    if std is None and not gates.std_unchecked:
+        raise CalibrationError(
+            f"{stage}: one repeat gives no scatter for max_std to check: take repeats of 2 or "
+            "more, or accept the run unchecked with `max_std: unchecked` (the revision records "
+            "it); the database is unchanged"
+        )
     checks: list[tuple[str, float, float, float, str]] = []
     if std is not None:
         checks += [
@@ -78,12 +99,20 @@ def check_gates(
         ]
         if len(std) > 2:
             checks.append(("max_std.theta", std[2], gates.std_theta, TO_DEG, "deg"))
+    if fit_std is not None:
+        xy, th = gates.fit_limits
+        checks += [
+            ("max_fit_std.xy (x)", fit_std[0], xy, TO_MM, "mm"),
+            ("max_fit_std.xy (y)", fit_std[1], xy, TO_MM, "mm"),
+        ]
+        if len(fit_std) > 2:
+            checks.append(("max_fit_std.theta", fit_std[2], th, TO_DEG, "deg"))
     checks.append(("max_change.xy", change[0], gates.change_xy, TO_MM, "mm"))
     if not math.isnan(change[1]):
         checks.append(("max_change.theta", change[1], gates.change_theta, TO_DEG, "deg"))
     checks.append(("max_residual", residual, gates.residual, TO_MM, "mm"))
     failed = [
-        f"{name} {v * k:.4f} {u} > {lim * k:.4f} {u} (by {(v - lim) * k:.4f} {u})"
+        f"{name} {_fmt(v * k)} {u} > {_fmt(lim * k)} {u} (by {_fmt((v - lim) * k)} {u})"
         for name, v, lim, k, u in checks
         if v > lim
     ]
@@ -92,7 +121,10 @@ def check_gates(
             f"{stage}: correction rejected, the database is unchanged: "
             f"gate {'; gate '.join(failed)}"
         )
-    return [f"{name} {v * k:.4f} <= {lim * k:.4f} {u}" for name, v, lim, k, u in checks]
+    passed = [f"{name} {_fmt(v * k)} <= {_fmt(lim * k)} {u}" for name, v, lim, k, u in checks]
+    if std is None:
+        passed.append("max_std unchecked (one repeat; asked for with max_std: unchecked)")
+    return passed
 
 
 __all__ = [

@@ -23,13 +23,33 @@ class Gates:
     """Acceptance gates [m], [rad]: largest population standard deviation of the repeats
     (`std_xy` of x and of y, `std_theta`), largest change from the database's value
     (`change_xy` of the origin in the plane, `change_theta`), largest consistency
-    residual (`residual`, RMS of the fit's readings)."""
+    residual (`residual`, RMS of the fit's readings), largest standard uncertainty of the
+    fit (`fit_std_xy`, `fit_std_theta`; None: `FIT_STD_FACTOR` times the scatter's limit:
+    on an uncompensated robot the fit's uncertainty is several times the scatter, from the
+    robot's error changing over the set-up). `std_unchecked`: the user accepted a run with
+    one repeat, whose scatter cannot be checked (the revision records it)."""
 
     std_xy: float
     std_theta: float
     change_xy: float
     change_theta: float
     residual: float
+    fit_std_xy: float | None = None
+    fit_std_theta: float | None = None
+    std_unchecked: bool = False
+
+    @property
+    def fit_limits(self) -> tuple[float, float]:
+        """The fit's uncertainty limits (x, y; theta) [m], [rad]."""
+        xy = FIT_STD_FACTOR * self.std_xy if self.fit_std_xy is None else self.fit_std_xy
+        th = FIT_STD_FACTOR * self.std_theta if self.fit_std_theta is None else self.fit_std_theta
+        return xy, th
+
+
+#: the fit's uncertainty limit by default, times the repeats' scatter limit (the SCARA's
+#: camera TCF on its default seed: fit 0.020 mm, 0.30 deg against a scatter of 0.006 mm,
+#: 0.063 deg: the robot's error over the turns, not noise)
+FIT_STD_FACTOR = 5.0
 
 
 class StageOptions:
@@ -86,7 +106,7 @@ class StageOptions:
         )
         try:
             x = float(text) if not isinstance(text, bool) else math.nan
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             x = math.nan
         if not 1.0 <= x <= 100.0:
             raise self._err(
@@ -116,16 +136,30 @@ class StageOptions:
 
     def gates(self, defaults: Gates) -> Gates:
         """`max_std: {xy, theta}`, `max_change: {xy, theta}`, `max_residual` (mm, deg)."""
-        out = {
+        out: dict[str, Any] = {
             "std_xy": defaults.std_xy,
             "std_theta": defaults.std_theta,
             "change_xy": defaults.change_xy,
             "change_theta": defaults.change_theta,
             "residual": defaults.residual,
         }
+        extra: dict[str, Any] = {}
+        if self.raw.get("max_std") == "unchecked":  # one repeat, accepted unchecked
+            extra["std_unchecked"] = True
+        fit = self.raw.get("max_fit_std")
+        if fit is not None:
+            if not isinstance(fit, Mapping) or set(fit) - {"xy", "theta"}:
+                raise self._err(
+                    "max_fit_std", f"must be a mapping {{xy: mm, theta: deg}}, found {fit!r}"
+                )
+            sub = StageOptions(f"{self.stage}: max_fit_std", fit, ("xy", "theta"))
+            if "xy" in fit:
+                extra["fit_std_xy"] = sub.quantity("xy", 0.0, "length", 0.0, 1.0)
+            if "theta" in fit:
+                extra["fit_std_theta"] = sub.quantity("theta", 0.0, "angle", 0.0, math.pi)
         for key, prefix in (("max_std", "std"), ("max_change", "change")):
             v = self.raw.get(key)
-            if v is None:
+            if v is None or (key == "max_std" and v == "unchecked"):
                 continue
             if not isinstance(v, Mapping) or set(v) - {"xy", "theta"}:
                 raise self._err(key, f"must be a mapping {{xy: mm, theta: deg}}, found {v!r}")
@@ -135,7 +169,7 @@ class StageOptions:
                 "theta", out[f"{prefix}_theta"], "angle", 0.0, math.radians(45)
             )
         out["residual"] = self.quantity("max_residual", out["residual"], "length", 0.0, 0.1)
-        return Gates(**out)
+        return Gates(**out, **extra)
 
 
-__all__ = ["Gates", "StageOptions"]
+__all__ = ["FIT_STD_FACTOR", "Gates", "StageOptions"]

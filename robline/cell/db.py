@@ -37,7 +37,7 @@ import numpy as np
 from robline.cell import dbschema as ds
 from robline.cell.snapshot import Change, FrameRecord, ModelChange, Revision, Snapshot
 from robline.cell.spec import CellSpec, FrameSpec, RobotSpec, ToolSpec
-from robline.errors import DatabaseError, RevisionNotFoundError
+from robline.errors import ConflictError, DatabaseError, RevisionNotFoundError
 from robline.geometry import se3
 
 __all__ = ["CellDatabase", "Change", "FrameRecord", "ModelChange", "Revision", "Snapshot"]
@@ -408,6 +408,20 @@ class CellDatabase:
                 if i in changes or i in models
             ]
 
+    def changes(self, revision: int) -> list[Change]:
+        """The frame changes of one revision (old and new pose each), read without the rest
+        of the history."""
+        with self._read() as conn:
+            rev = self._revision(revision, self._head(conn))
+            # the window over every pose keeps each change's previous value
+            rows = conn.execute(
+                ds.HISTORY.format(where="WHERE revision_id = :rev"), {"rev": rev}
+            ).fetchall()
+        return [
+            Change(name, None if v[7] is None else se3.from_pq(v[7:]), se3.from_pq(v[:7]))
+            for _, name, *v in rows
+        ]
+
     # ---- writing -------------------------------------------------------
 
     def _insert_revision(
@@ -449,6 +463,7 @@ class CellDatabase:
         reason: str,
         data: dict[str, Any] | None = None,
         models: Mapping[str, Mapping[str, Any] | None] | None = None,
+        base: int | None = None,
     ) -> int:
         """One new revision setting several frames' poses T_parent_frame [m] and regions'
         local error models, all or nothing.
@@ -457,6 +472,12 @@ class CellDatabase:
         allowed) is kept with the revision. `models` maps a region (a frame of kind
         region) to its new model (a JSON-safe mapping; None removes it). At least one
         frame or model must change. Returns the new revision.
+
+        `base`: the revision the new values were computed from (optimistic concurrency).
+        If a later revision changed one of the same frames or models, nothing is written
+        and `ConflictError` names it (the write would undo it); later revisions that changed
+        other frames are kept, the write applied over them (rebased), and the revision's
+        data records `base`.
         """
         if source not in ds.SOURCES or source == "rollback":
             raise DatabaseError(
@@ -494,6 +515,15 @@ class CellDatabase:
                 if fid in rows:
                     raise DatabaseError(f"the model of region {rec.name!r} is given twice")
                 rows[fid] = text
+            if base is not None:
+                self._check_base(conn, base, [*poses, *rows])
+                if self._head(conn) > base:
+                    log.info(
+                        "rebased over revisions %d-%d (other frames)", base + 1, self._head(conn)
+                    )
+                    data_json = ds.to_json(
+                        {**dict(data or {}), "base": base}, "the revision's data"
+                    )
             rev = self._insert_revision(conn, source, reason, data_json, poses, rows)
         log.info(
             "revision %d (%s): %d frame(s), %d region model(s): %s",
@@ -505,9 +535,38 @@ class CellDatabase:
         )
         return rev
 
-    def set_frame(self, name: str, T: np.ndarray, reason: str) -> int:
-        """Set one frame's pose T_parent_frame [m] by hand (source 'manual'): the new revision."""
-        return self.apply({name: T}, "manual", reason)
+    def _check_base(self, conn: sqlite3.Connection, base: int, fids: list[int]) -> None:
+        """ConflictError if a revision after `base` changed one of the frames `fids` (its
+        pose, or its model for a region)."""
+        head = self._head(conn)
+        if not 1 <= base <= head:
+            raise RevisionNotFoundError(base, head)
+        if base == head or not fids:
+            return
+        marks = ", ".join("?" * len(fids))
+        rows = conn.execute(
+            "SELECT r.id, r.source, r.reason, f.name FROM revisions r JOIN ("
+            "SELECT revision_id, frame_id FROM poses UNION "
+            "SELECT revision_id, frame_id FROM region_models) c ON c.revision_id = r.id "
+            f"JOIN frames f ON f.id = c.frame_id WHERE r.id > ? AND c.frame_id IN ({marks}) "
+            "ORDER BY r.id",
+            (base, *fids),
+        ).fetchall()
+        if rows:
+            changed = [(int(i), str(s), str(r), str(n)) for i, s, r, n in rows]
+            said = "; ".join(f"{n!r} at revision {i} ({s}: {r})" for i, s, r, n in changed[:3])
+            raise ConflictError(
+                f"not written: computed from revision {base}, but since then {said}"
+                + (f" and {len(changed) - 3} more" if len(changed) > 3 else "")
+                + "; writing would undo that (nothing was changed: run it again from the head)",
+                base,
+                changed,
+            )
+
+    def set_frame(self, name: str, T: np.ndarray, reason: str, base: int | None = None) -> int:
+        """Set one frame's pose T_parent_frame [m] by hand (source 'manual'): the new revision.
+        `base`: the revision `T` was computed from (`apply`)."""
+        return self.apply({name: T}, "manual", reason, base=base)
 
     def rollback(self, revision: int, reason: str) -> int:
         """A new revision (source 'rollback') giving every frame its pose and every region

@@ -14,9 +14,9 @@ from typing import Any
 import numpy as np
 
 from robline.cell.yamlio import MarkedList, MarkedMap
-from robline.errors import CellFileError, SourceMark, UnitError
+from robline.errors import CellFileError, SourceMark, UnitError, excerpt
 from robline.geometry import from_si, pose, rotation_defect, rpy_to_matrix, to_si
-from robline.geometry.units import default_unit
+from robline.geometry.units import default_unit, is_finite_number
 from robline.tolerances import ROTATION_TOL
 
 #: plausible translation of a frame in its parent [m]: beyond it, a unit is wrong
@@ -34,8 +34,8 @@ def type_name(value: Any) -> str:
     if isinstance(value, list):
         return "a list"
     if isinstance(value, str):
-        return f"the string {value!r}"
-    return repr(value)
+        return f"the string {excerpt(value)}"
+    return excerpt(value)
 
 
 def suggest(word: str, options: Iterable[str]) -> str:
@@ -57,6 +57,8 @@ class Fields:
     ) -> None:
         if not isinstance(value, MarkedMap):
             raise CellFileError(f"{what} must be a mapping, found {type_name(value)}", mark)
+        if not hasattr(value, "mark"):  # a default built in code: it stands where it is asked
+            value.mark, value.key_marks, value.value_marks = mark, {}, {}
         self.map, self.what = value, what
         self.required, self.optional = tuple(required), tuple(optional)
         allowed = set(self.required) | set(self.optional)
@@ -143,12 +145,20 @@ def quantity(
     lo: float | None = None,
     hi: float | None = None,
 ) -> float:
-    """One value with a unit in SI, checked to lie in a plausible range [lo, hi] of magnitude."""
+    """One value with a unit in SI, checked to lie in a plausible range [lo, hi] of magnitude.
+    With `lo` (a size, a rate, a tolerance: a magnitude) the value must be positive; with
+    `hi` alone (an offset) either sign is allowed."""
     try:
         v = to_si(value, dimension)
     except UnitError as exc:
         raise CellFileError(f"{what}: {exc}", mark) from None
     unit = default_unit(dimension)
+    if lo is not None and v < 0:
+        raise CellFileError(
+            f"{what} = {from_si(v, dimension):g} {unit} is negative: it is a magnitude "
+            f"(at least {from_si(lo, dimension):g} {unit})",
+            mark,
+        )
     if (lo is not None and abs(v) < lo) or (hi is not None and abs(v) > hi):
         bounds = " to ".join(f"{from_si(b, dimension):g}" for b in (lo or 0.0, hi or math.inf))
         raise CellFileError(
@@ -201,6 +211,25 @@ def read_pose(f: Fields) -> np.ndarray:
         return pose(R, xyz)
     rpy = f.vector("rpy", 3, "angle") if "rpy" in f else [0.0, 0.0, 0.0]
     return pose(rpy_to_matrix(*rpy), xyz)
+
+
+def plain_problems(value: Any, mark: SourceMark, what: str) -> list[tuple[SourceMark, str]]:
+    """What in a verbatim value (a stage's options) is not plain data, each at its position:
+    a number that is not finite (.nan, .inf) or past any float, or a value of another kind
+    than text, a number, true/false, a list or a mapping (!!binary)."""
+    out: list[tuple[SourceMark, str]] = []
+    if isinstance(value, MarkedMap):
+        for k, x in value.items():
+            out += plain_problems(x, value.value_marks.get(k, mark), f"{what}.{k}")
+    elif isinstance(value, MarkedList):
+        for i, (x, m) in enumerate(zip(value, value.item_marks)):
+            out += plain_problems(x, m, f"{what}[{i}]")
+    elif isinstance(value, (int, float)) and not isinstance(value, bool):
+        if not is_finite_number(value):
+            out.append((mark, f"{what}: expected a finite number, found {excerpt(value)}"))
+    elif value is not None and not isinstance(value, (str, bool)):
+        out.append((mark, f"{what}: expected text, a number or true/false, found {excerpt(value)}"))
+    return out
 
 
 def plain(value: Any) -> Any:

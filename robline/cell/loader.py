@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from robline.cell.fields import Fields, plain, quantity, read_pose, suggest, type_name
+from robline.cell.paths import confined, is_file
 from robline.cell.spec import (
     BASE,
     FLANGE,
@@ -41,7 +42,7 @@ from robline.cell.spec import (
 )
 from robline.cell.urdf import find_urdf, read_urdf_names
 from robline.cell.yamlio import MarkedMap, load_marked, load_marked_file
-from robline.errors import CellFileError, RobotModelError, SourceMark
+from robline.errors import CellFileError, RobotModelError, SourceMark, excerpt
 from robline.geometry import DEG
 
 POSE_KEYS = ("xyz", "rpy", "rotation")
@@ -198,6 +199,13 @@ class _CellParser:
             yield self.claim(key, value.key_marks[key]), value[key], value.value_marks[key]
 
     def parse(self, doc: Any) -> CellFile:
+        if not isinstance(doc, MarkedMap):  # its content not quoted: it may be any file
+            kind = "nothing" if doc is None else "a list" if isinstance(doc, list) else "text"
+            raise CellFileError(
+                "this is not a cell file: a cell file is a mapping with cell, robot, tools, "
+                f"frames and parts; this one holds {kind}",
+                SourceMark(self.filename, 1, 1),
+            )
         top = Fields(
             doc,
             SourceMark(self.filename, 1, 1),
@@ -291,11 +299,14 @@ class _CellParser:
                     f"of the file that names it), found {type_name(value)}",
                     at,
                 )
-            target = (chain[-1].parent / value).resolve()
+            resolved, refused = confined(value, chain[-1].parent, f"virtual_cell {excerpt(value)}")
+            if resolved is None:
+                raise CellFileError(str(refused), at)
+            target = resolved
             if target in chain:
                 loop = " -> ".join(str(p) for p in [*chain[chain.index(target) :], target])
                 raise CellFileError(f"virtual_cell: the files name each other: {loop}", mark)
-            if not target.is_file():
+            if not is_file(target):
                 raise CellFileError(f"virtual_cell: no cell file {target}", at)
             chain.append(target)
             doc = load_marked_file(target)  # CellFileError at that file if unreadable
@@ -328,6 +339,10 @@ class _CellParser:
                 "and `urdf` (a file beside the cell)",
                 mark,
             )
+        if urdf is not None:
+            _, refused = confined(urdf, self.base_dir, f"the URDF {excerpt(urdf)}")
+            if refused:
+                raise CellFileError(refused, f.mark("urdf"))
         try:
             names = read_urdf_names(find_urdf(model, urdf, self.base_dir))
         except RobotModelError as exc:
@@ -572,9 +587,13 @@ class _CellParser:
             # A triangle mesh any format trimesh reads, path relative to the cell file; its
             # vertex coordinates are in mm and in the frame's own coordinates (nothing is
             # re-centred: see robline.robot.shapes). Read here so that a bad file is located.
-            path, at = Path(_text(s, "mesh")), s.mark("mesh")
-            full = path if path.is_absolute() else self.base_dir / path
-            if not full.is_file():
+            text, at = _text(s, "mesh"), s.mark("mesh")
+            path = Path(text)
+            resolved, refused = confined(text, self.base_dir, f"the mesh {excerpt(text)}")
+            if resolved is None:
+                raise CellFileError(str(refused), at)
+            full = resolved
+            if not is_file(full):
                 raise CellFileError(
                     f"mesh file not found: {path} (relative to {self.base_dir})", at
                 )

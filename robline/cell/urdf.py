@@ -14,6 +14,7 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 
+from robline.cell.paths import is_file
 from robline.errors import RobotModelError
 
 #: example-robot-data names robline knows -> URDF path inside its robots folder
@@ -51,7 +52,7 @@ def find_urdf(model: str | None, urdf: str | None, base_dir: str | Path = ".") -
         path = Path(urdf)
         if not path.is_absolute():
             path = Path(base_dir) / path
-        if not path.is_file():
+        if not is_file(path):
             raise RobotModelError(f"URDF file not found: {path}")
         return path
     if model is None:

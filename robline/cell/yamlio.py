@@ -7,6 +7,12 @@ keys are errors (PyYAML silently keeps the last), YAML 1.1's traps are errors
 sequence remembers where each of its entries stood, so that a checker can
 say `file:line:col: message`. Shared by cell files and task scripts.
 
+Bounded: a file over `MAX_BYTES` is refused unread, and a document whose aliases would
+expand it past `MAX_NODES` values (an alias bomb: a few kB that expand to gigabytes) is
+refused before anything is built. A value its tag cannot read (`!!float abc`, an integer of
+thousands of digits) is an error at its position; a date (YAML 1.1's timestamps) is kept as
+the text it is.
+
 By default the first problem raises `CellFileError`. Given an `errors` list,
 `load_marked` records the data problems (duplicate key, trap, bad key) there
 and goes on: a duplicate keeps the first value, a trap keeps its text as a
@@ -20,7 +26,13 @@ from typing import Any
 
 import yaml
 
-from robline.errors import CellFileError, SourceMark
+from robline.errors import CellFileError, SourceMark, excerpt
+
+#: the largest cell or task file read [bytes] (the shipped ones are 4-15 kB)
+MAX_BYTES = 1_000_000
+#: the most values (mappings, lists, scalars) a document may expand to, its aliases counted
+#: as often as they are used (the shipped cells hold about 1 300)
+MAX_NODES = 50_000
 
 
 class MarkedMap(dict):
@@ -58,6 +70,46 @@ class _Loader(_SafeBase):
     def _mark(self, node: yaml.Node) -> SourceMark:
         m = node.start_mark
         return SourceMark(self.filename, m.line + 1, m.column + 1)
+
+    def construct_object(self, node: yaml.Node, deep: bool = False) -> Any:
+        """PyYAML's, with a value its tag cannot read an error at its position."""
+        try:
+            return super().construct_object(node, deep)
+        except (CellFileError, yaml.YAMLError):
+            raise
+        except (ValueError, TypeError, AttributeError, OverflowError) as exc:
+            tag = str(node.tag).replace("tag:yaml.org,2002:", "!!")
+            what = excerpt(node.value) if isinstance(node, yaml.ScalarNode) else "the value"
+            why = "too many digits" if "digits" in str(exc) else "not of that kind"
+            raise CellFileError(
+                f"{what} cannot be read as {tag} ({why})", self._mark(node)
+            ) from None
+
+
+def _expanded_size(root: yaml.Node, limit: int) -> tuple[int, yaml.Node | None]:
+    """How many values `root` expands to, each alias counted as often as it is used (memoised
+    per node, so a bomb costs its size in nodes, not its expansion), and the first node whose
+    expansion passes `limit` (None if none does)."""
+    sizes: dict[int, int] = {}
+    stack: list[tuple[yaml.Node, bool]] = [(root, False)]
+    while stack:
+        node, done = stack.pop()
+        if id(node) in sizes:
+            continue
+        children: list[yaml.Node] = []
+        if isinstance(node, yaml.MappingNode):
+            children = [n for pair in node.value for n in pair]
+        elif isinstance(node, yaml.SequenceNode):
+            children = list(node.value)
+        if not done:
+            stack.append((node, True))
+            stack.extend((c, False) for c in children if id(c) not in sizes)
+            continue
+        total = 1 + sum(sizes.get(id(c), 0) for c in children)
+        sizes[id(node)] = total
+        if total > limit:
+            return total, node
+    return sizes.get(id(root), 0), None
 
 
 def _construct_map(loader: _Loader, node: yaml.MappingNode) -> MarkedMap:
@@ -140,6 +192,11 @@ def _construct_float(loader: _Loader, node: yaml.ScalarNode) -> float | str:
     return yaml.SafeLoader.construct_yaml_float(loader, node)
 
 
+def _construct_timestamp(loader: _Loader, node: yaml.ScalarNode) -> str:
+    return str(node.value)  # a date is not robline data: its text, for the checks to name
+
+
+_Loader.add_constructor("tag:yaml.org,2002:timestamp", _construct_timestamp)
 _Loader.add_constructor("tag:yaml.org,2002:bool", _construct_bool)
 _Loader.add_constructor("tag:yaml.org,2002:float", _construct_float)
 _Loader.add_constructor("tag:yaml.org,2002:int", _construct_int)
@@ -152,13 +209,36 @@ def load_marked(
 ) -> Any:
     """Parse YAML text into MarkedMap / MarkedList / scalars; errors as `CellFileError`
     (data problems appended to `errors` instead, when it is given)."""
+    if len(text) > MAX_BYTES:
+        raise CellFileError(
+            f"the file is {len(text)} characters long: robline reads cell and task files of "
+            f"at most {MAX_BYTES} (is it the right file?)",
+            SourceMark(filename, 1, 1),
+        )
     loader = _Loader(text)
     loader.filename = filename
     loader.errors = errors
     try:
-        return loader.get_single_data()
+        root = loader.get_single_node()
+        if root is None:
+            return None
+        size, node = _expanded_size(root, MAX_NODES)
+        if node is not None:
+            raise CellFileError(
+                f"the document expands to over {MAX_NODES} values through its aliases (*name) "
+                f"(here {size}): write the values out, or use fewer aliases",
+                loader._mark(node),
+            )
+        return loader.construct_document(root)
     except CellFileError:
         raise
+    except yaml.reader.ReaderError as exc:
+        line, col = _line_col(text, exc.position)
+        char = exc.character if isinstance(exc.character, str) else chr(int(exc.character))
+        raise CellFileError(
+            f"the character U+{ord(char):04X} is not allowed in a YAML file (a control character)",
+            SourceMark(filename, line, col),
+        ) from None
     except yaml.MarkedYAMLError as exc:
         m = exc.problem_mark or exc.context_mark
         mark = SourceMark(filename, m.line + 1, m.column + 1) if m else SourceMark(filename, 1, 1)
@@ -172,6 +252,12 @@ def load_marked(
         raise CellFileError(f"invalid YAML: {exc}", SourceMark(filename, 1, 1)) from None
     finally:
         loader.dispose()
+
+
+def _line_col(text: str, position: int) -> tuple[int, int]:
+    """1-based line and column of character `position` of `text`."""
+    before = text[:position]
+    return before.count("\n") + 1, position - (before.rfind("\n") + 1) + 1
 
 
 def locate(doc: Any, dotted: str) -> SourceMark | None:
@@ -189,6 +275,12 @@ def load_marked_file(path: str | Path) -> Any:
     """Read and parse a YAML file (see `load_marked`)."""
     path = Path(path)
     try:
+        if path.stat().st_size > MAX_BYTES:
+            raise CellFileError(
+                f"the file is {path.stat().st_size} bytes: robline reads cell and task files "
+                f"of at most {MAX_BYTES} (is it the right file?)",
+                SourceMark(str(path), 1, 1),
+            )
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise CellFileError(f"cannot read file: {exc}", SourceMark(str(path), 1, 1)) from None

@@ -161,6 +161,7 @@ def _calibrate(args: argparse.Namespace) -> int:
         try:
             if start is not None:
                 go_to_start(robot, cell, q0, check, f"the start ({start})")
+            base = db.head()  # what the stage reads: its correction is checked against it
             correction = stage.run(options, StageContext(db, robot, cell, cell.joints(), check))
         except CalibrationError as exc:
             print(f"robline: {exc}", file=sys.stderr)
@@ -175,7 +176,7 @@ def _calibrate(args: argparse.Namespace) -> int:
         if args.dry_run:
             print("\n--dry-run: the database is unchanged")
             return 0
-        rev = apply_correction(db, correction)
+        rev = apply_correction(db, correction, base)
         print(f"\nrevision {rev}: {correction.reason}")
     return 0
 

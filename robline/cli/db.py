@@ -406,11 +406,12 @@ def _set(args: argparse.Namespace) -> int:
         raise DatabaseError("nothing to set: give --xyz X Y Z [mm] and/or --rpy R P Y [deg]")
     _check_pose_args(args.xyz, args.rpy)
     with _open(args) as db:
-        rec = db.frame(args.frame)
+        snap = db.snapshot()  # the frame and the head it was read at, one transaction
+        rec = snap.frame(args.frame)
         R = rec.T[:3, :3] if args.rpy is None else rpy_to_matrix(*(np.array(args.rpy) * DEG))
         p = rec.T[:3, 3] if args.xyz is None else np.array(args.xyz) * MM
         new = pose(R, p)
-        rev = db.set_frame(rec.name, new, args.reason)
+        rev = db.set_frame(rec.name, new, args.reason, base=snap.revision)
         print(f"revision {rev}: {rec.name} moved by {delta(rec.T, new)}")
     return 0
 
@@ -418,7 +419,7 @@ def _set(args: argparse.Namespace) -> int:
 def _rollback(args: argparse.Namespace) -> int:
     with _open(args) as db:
         rev = db.rollback(args.revision, args.reason or f"rollback to revision {args.revision}")
-        changed = db.history()[-1].changes
+        changed = db.changes(rev)  # this revision's, not the newest (another writer's)
         print(
             f"revision {rev}: {len(changed)} frames back to their values at revision "
             f"{args.revision}" + (f" ({', '.join(c.frame for c in changed)})" if changed else "")

@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 import re
 
-from robline.errors import UnitError
+from robline.errors import UnitError, excerpt
 
 MM = 1e-3  #: one millimetre [m]
 DEG = math.pi / 180.0  #: one degree [rad]
@@ -34,6 +34,17 @@ UNITS: dict[str, dict[str, float]] = {
 _QUANTITY = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*([A-Za-z/^0-9]+)?\s*$")
 
 
+def is_finite_number(value: object) -> bool:
+    """A real number (not a bool) that a float holds, finite (an integer past any float is
+    not)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return False
+    try:
+        return math.isfinite(float(value))
+    except OverflowError:
+        return False
+
+
 def default_unit(dimension: str) -> str:
     """The unit a bare number has in a file for `dimension` (mm, deg, ...)."""
     return next(iter(UNITS[dimension]))
@@ -43,19 +54,28 @@ def to_si(value: object, dimension: str) -> float:
     """A file value (bare number in the default unit, or ``"<number> <unit>"``) in SI."""
     table = UNITS[dimension]
     if isinstance(value, bool):
-        raise UnitError(f"expected a {dimension} in {default_unit(dimension)}, found {value!r}")
+        raise UnitError(
+            f"expected a {dimension} in {default_unit(dimension)}, found {excerpt(value)}"
+        )
     if isinstance(value, (int, float)):
-        if not math.isfinite(value):
-            raise UnitError(f"expected a finite {dimension}, found {value!r}")
-        return float(value) * table[default_unit(dimension)]
+        try:
+            number = float(value)
+        except OverflowError:  # an integer past any float
+            raise UnitError(
+                f"expected a {dimension} in {default_unit(dimension)}, found an integer too "
+                f"large for any ({int(value).bit_length()} bits)"
+            ) from None
+        if not math.isfinite(number):
+            raise UnitError(f"expected a finite {dimension}, found {excerpt(value)}")
+        return number * table[default_unit(dimension)]
     if isinstance(value, str):
         m = _QUANTITY.match(value)
         if not m:
             raise UnitError(
                 f"expected a {dimension} such as 12.5 or '12.5 {default_unit(dimension)}', "
-                f"found {value!r}"
+                f"found {excerpt(value)}"
             )
-        number, unit = float(m.group(1)), m.group(2) or default_unit(dimension)
+        number, unit = float(m.group(1)), m.group(2) or default_unit(dimension)  # inf if huge
         if unit not in table:
             kinds = [d for d, t in UNITS.items() if unit in t]
             why = f"'{unit}' is a unit of {kinds[0]}" if kinds else f"unknown unit '{unit}'"
@@ -63,9 +83,9 @@ def to_si(value: object, dimension: str) -> float:
                 f"{why}, but a {dimension} is expected (use one of: {', '.join(table)})"
             )
         if not math.isfinite(number):
-            raise UnitError(f"expected a finite {dimension}, found {value!r}")
+            raise UnitError(f"expected a finite {dimension}, found {excerpt(value)}")
         return number * table[unit]
-    raise UnitError(f"expected a {dimension} in {default_unit(dimension)}, found {value!r}")
+    raise UnitError(f"expected a {dimension} in {default_unit(dimension)}, found {excerpt(value)}")
 
 
 def from_si(value: float, dimension: str) -> float:

@@ -394,6 +394,7 @@ class Job:
             run.executed_s += item.seconds
         elif item.kind == "calibrate":
             stage = get_stage(item.stage or "")
+            base = self.db.head()  # what the stage reads: its correction is checked against it
             try:
                 correction = stage.run(
                     item.options,
@@ -409,7 +410,7 @@ class Job:
                 raise
             except RoblineError as exc:  # a controller fault during the stage's moves
                 raise CalibrationError(f"{item.stage}: {exc}; the database is unchanged") from exc
-            rev = apply_correction(self.db, correction)
+            rev = apply_correction(self.db, correction, base)
             run.executed_s += correction.result.motion_time
             run.events.append(f"{item.stage}: revision {rev}: {correction.reason}")
             run.calibrations.append((rev, correction.result))

@@ -14,8 +14,9 @@ from typing import Any
 import numpy as np
 
 from robline.cell.fields import suggest
-from robline.errors import SimulationConfigError, UnitError
+from robline.errors import SimulationConfigError, UnitError, excerpt
 from robline.geometry import DEG, MM, from_xyz_rpy, to_si
+from robline.geometry.units import is_finite_number
 
 #: the largest magnitude accepted for an error-model value [SI], to catch a wrong unit
 MAX_LENGTH, MAX_ANGLE = 20 * MM, 10 * DEG
@@ -106,10 +107,10 @@ class Section:
         if key not in self.value:
             return default
         v = self.value[key]
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v):
-            raise self.fail(key, f"must be a number, found {v!r}")
+        if not is_finite_number(v):
+            raise self.fail(key, f"must be a number, found {excerpt(v)}")
         if not low <= v <= high:
-            raise self.fail(key, f"must lie within [{low:g}, {high:g}], found {v!r}")
+            raise self.fail(key, f"must lie within [{low:g}, {high:g}], found {excerpt(v)}")
         return float(v)
 
     def sub(self, key: str) -> Section:

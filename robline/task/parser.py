@@ -18,7 +18,7 @@
       - speed: 30% | "20 mm/s" | {joint: 30%, line: 20 mm/s}
       - tool: TOOL
       - vacuum_on | {vacuum_on: TOOL}; vacuum_off likewise
-      - calibrate: STAGE | {stage: STAGE, ...options of the stage, kept verbatim}
+      - calibrate: STAGE | {stage: STAGE, ...options of the stage, plain data kept verbatim}
 
 `movej` is RAPID MoveJ / KRL PTP / URScript movej; `movel` is MoveL / LIN /
 movel. A move puts the tool's TCF on the target with its Z along the target's
@@ -42,9 +42,10 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from robline.cell.fields import plain, suggest, type_name
+from robline.cell.fields import plain, plain_problems, suggest, type_name
+from robline.cell.paths import confined, is_file
 from robline.cell.yamlio import MarkedList, MarkedMap, load_marked
-from robline.errors import CellFileError, SourceMark, TaskFileError
+from robline.errors import CellFileError, SourceMark, TaskFileError, excerpt
 from robline.task import values as v
 from robline.task.steps import (
     Calibrate,
@@ -177,10 +178,10 @@ class _TaskParser:
     def parse(self, doc: Any) -> TaskScript | None:
         top_mark = getattr(doc, "mark", SourceMark(self.filename, 1, 1))
         if not isinstance(doc, MarkedMap):
-            self.p.add(
+            self.p.add(  # its content not quoted: it may be any file
                 top_mark,
-                "a task file is a mapping with task, cell (or db), tool and steps; "
-                f"found {type_name(doc)}",
+                "this is not a task file: a task file is a mapping with task, cell (or db), "
+                f"tool and steps; this one holds {_kind(doc)}",
             )
             return None
         for key in doc:
@@ -237,16 +238,19 @@ class _TaskParser:
         text = self.value(doc, key, v.file_path, key)
         if text is None:
             return None
-        path = Path(text) if Path(text).is_absolute() else self.base_dir / text
-        if not path.is_file():
-            what = "cell file" if key == "cell" else "database"
+        what = "cell file" if key == "cell" else "database"
+        path, refused = confined(text, self.base_dir, f"the {what} {excerpt(text)}")
+        if path is None:
+            self.p.add(doc.value_marks[key], str(refused))
+            return None
+        if not is_file(path):
             self.p.add(
                 doc.value_marks[key],
-                f"{what} not found: {text} (looked for {path.resolve()}; "
+                f"{what} not found: {excerpt(text)} (looked for {path}; "
                 "a relative path is taken from the task file's folder)",
             )
             return None
-        return str(path.resolve())
+        return str(path)
 
     # -- steps --------------------------------------------------------------------------------
     def steps(self, value: Any, mark: SourceMark) -> list[Step]:
@@ -449,11 +453,28 @@ class _TaskParser:
         if any(not isinstance(k, str) for k in options):
             self.p.add(a.mark, "calibrate: option names must be names")
             return None
+        bad = [
+            problem
+            for k, x in a.items()
+            if k != "stage"
+            for problem in plain_problems(x, a.value_marks[k], f"calibrate.{k}")
+        ]
+        for m, message in bad:
+            self.p.add(m, message)
+        if bad:
+            return None
         return (
             None
             if stage is None
             else Calibrate(key_mark, stage=stage, options=options, marks=dict(a.value_marks))
         )
+
+
+def _kind(doc: Any) -> str:
+    """What a document that is not a mapping holds, without quoting it."""
+    if doc is None:
+        return "nothing"
+    return "a list" if isinstance(doc, list) else f"a single {type(doc).__name__} value"
 
 
 def _marked(d: dict[str, Any], mark: SourceMark) -> MarkedMap:

@@ -157,6 +157,7 @@ def _with_key(tmp_path: Path, name: str, line: str, simulation: bool = False) ->
 def test_virtual_cell_is_a_path_relative_to_the_file_and_chains_are_followed(
     tmp_path: Path,
 ) -> None:
+    (tmp_path / "cells").mkdir()  # a project (robline.cell.paths): b may name ../a
     a = _with_key(tmp_path, "a/a.yaml", f"virtual_cell: {SCARA}")
     b = _with_key(tmp_path, "b/b.yaml", "virtual_cell: ../a/a.yaml")
     assert load_cell_file(a).virtual_cell == SCARA.resolve()

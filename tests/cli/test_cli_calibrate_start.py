@@ -22,7 +22,7 @@ STAGES = {  # a few repeats each: the point is the start, the gates and the trut
     "tcf_z": [],
     "camera_tcf": ["-o", "repeats=3", "-o", "extra=20"],
     "tablet_tcf": ["-o", "repeats=3", "-o", "extra=10"],
-    "local_map": ["-o", "region=a_region", "-o", "repeats=1"],
+    "local_map": ["-o", "region=a_region", "-o", "repeats=1", "-o", "max_std=unchecked"],
     "rigid_body": ["-o", "frame=a_ref", "-o", "looks=1"],
     "rigid_body 2d": ["-o", "frame=block6", "-o", "mode=2d", "-o", "looks=2"],
 }
@@ -64,7 +64,7 @@ FAR_OFF = {
     1007: [
         ["tcf_z"],
         ["camera_tcf", "-o", "repeats=3", "-o", "extra=20"],
-        ["local_map", "-o", "region=p_region", "-o", "repeats=1"],
+        ["local_map", "-o", "region=p_region", "-o", "repeats=1", "-o", "max_std=unchecked"],
     ],
 }
 

@@ -238,13 +238,13 @@ def test_options_written_beside_the_keyword_are_told_to_indent() -> None:
             "task: t\ncell: nowhere.yaml\ntool: vacuum\nsteps: [home]\n",
             2,
             7,
-            "cell file not found: nowhere.yaml",
+            "cell file not found: 'nowhere.yaml'",
         ),
         (
             "task: t\ndb: nowhere.db\ntool: vacuum\nsteps: [home]\n",
             2,
             5,
-            "database not found: nowhere.db",
+            "database not found: 'nowhere.db'",
         ),
         ("task: t\ncell: scara_assembly.yaml\ntool: vacuum\nsteps: []\n", 4, 8, "steps is empty"),
         (
@@ -281,9 +281,9 @@ def test_options_written_beside_the_keyword_are_told_to_indent() -> None:
             "- home\n",
             1,
             1,
-            "a task file is a mapping with task, cell (or db), tool and steps; found a list",
+            "a task file is a mapping with task, cell (or db), tool and steps; this one holds a list",
         ),
-        ("", 1, 1, "found nothing (null)"),
+        ("", 1, 1, "this one holds nothing"),
         ("task: t\ncell: [scara_assembly.yaml\n", 3, 1, "expected"),  # a YAML syntax error
     ],
 )
@@ -294,13 +294,20 @@ def test_bad_header(header: str, line: int, col: int, phrase: str) -> None:
 
 def test_the_cell_is_looked_for_beside_the_task_file(tmp_path: Path) -> None:
     (tmp_path / "tasks").mkdir()
-    (tmp_path / "cell.yaml").write_text("cell: x\n")  # existence is all the parser asks
-    text = "task: t\ncell: ../cell.yaml\ntool: vacuum\nsteps: [home]\n"
+    (tmp_path / "cells").mkdir()  # the project: the folder holding cells/
+    (tmp_path / "cells" / "cell.yaml").write_text("cell: x\n")  # existence is all it asks
+    text = "task: t\ncell: ../cells/cell.yaml\ntool: vacuum\nsteps: [home]\n"
     (tmp_path / "tasks" / "t.yaml").write_text(text)
-    assert parse_task(tmp_path / "tasks" / "t.yaml").cell == str((tmp_path / "cell.yaml").resolve())
-    (tmp_path / "t.yaml").write_text(text)  # one folder up, ../cell.yaml does not exist
-    with pytest.raises(TaskFileError, match=r"t\.yaml:2:7: cell file not found: \.\./cell\.yaml"):
+    cell = (tmp_path / "cells" / "cell.yaml").resolve()
+    assert parse_task(tmp_path / "tasks" / "t.yaml").cell == str(cell)
+    (tmp_path / "cells" / "t.yaml").write_text(text.replace("../cells/", ""))  # beside it
+    assert parse_task(tmp_path / "cells" / "t.yaml").cell == str(cell)
+    (tmp_path / "t.yaml").write_text(text)  # one folder up, ../cells is out of the project
+    with pytest.raises(TaskFileError, match=r"t\.yaml:2:7: the cell file .* lies outside"):
         parse_task(tmp_path / "t.yaml")
+    (tmp_path / "tasks" / "u.yaml").write_text(text.replace("cells/cell", "cells/none"))
+    with pytest.raises(TaskFileError, match=r"u\.yaml:2:7: cell file not found: '\.\./cells"):
+        parse_task(tmp_path / "tasks" / "u.yaml")
 
 
 def test_a_missing_task_file_is_a_task_error(tmp_path: Path) -> None:

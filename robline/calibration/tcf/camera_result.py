@@ -163,7 +163,8 @@ def camera_correction(
     old = (float(setup.T_e_v[0, 3]), float(setup.T_e_v[1, 3]), angle_of(setup.T_e_v[:3, :3]))
     change = (math.hypot(x - old[0], y - old[1]), abs(wrap(theta - old[2])))
     std = [float(s) for s in stats.std] if setup.repeats > 1 else None
-    passed = check_gates("camera_tcf", setup.gates, std, change, fit.residual_rms)
+    fit_std = (fit.std_x, fit.std_y, fit.std_theta)
+    passed = check_gates("camera_tcf", setup.gates, std, change, fit.residual_rms, fit_std)
     F = np.diag([1.0, float(setup.z_sign), float(setup.z_sign)])
     T_new = se3.pose(se3.rot_z(theta) @ F, (x, y, z))
     # where the calibrated camera sees the dot at configuration 1's orientation (the

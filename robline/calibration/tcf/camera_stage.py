@@ -80,6 +80,7 @@ OPTIONS = (
     "speed",
     "view_margin",
     "max_std",
+    "max_fit_std",
     "max_change",
     "max_residual",
 )

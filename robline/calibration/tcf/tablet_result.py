@@ -201,7 +201,7 @@ def tablet_correction(
     old = (float(setup.T_e_tool[0, 3]), float(setup.T_e_tool[1, 3]))
     change = (math.hypot(x - old[0], y - old[1]), math.nan)
     std = [float(s) for s in stats.std] if setup.repeats > 1 else None
-    passed = check_gates("tablet_tcf", setup.gates, std, change, residual)
+    passed = check_gates("tablet_tcf", setup.gates, std, change, residual, fit_std)
     T_new = setup.T_e_tool.copy()
     T_new[:2, 3] = (x, y)
     # the tablet as the robot sees it: the fits' mean axes; its origin (where the tablet

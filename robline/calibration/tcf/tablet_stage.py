@@ -80,6 +80,7 @@ OPTIONS = (
     "method",
     "speed",
     "max_std",
+    "max_fit_std",
     "max_change",
     "max_residual",
 )

@@ -109,14 +109,17 @@ def test_a_missing_dot_or_a_failed_gate_changes_nothing(tmp_path) -> None:
     head = rig.db.head()
     with pytest.raises(CalibrationError, match=r"gate max_residual .* feature 'p"):
         get_stage("local_map").run(
-            {"region": "p_region", "max_residual": 0.001, "repeats": 1}, rig.context()
+            {"region": "p_region", "max_residual": 0.001, "repeats": 1, "max_std": "unchecked"},
+            rig.context(),
         )
     # a dot the database has that is not on the board (the truth has no p8)
     truth_file = mapping_spec()
     del truth_file.spec.frames["p8"]
     rig.cell = VirtualCell(truth_file.spec, truth_file.simulation, seed=2, q0=rig.cell.joints())
     with pytest.raises(CalibrationError, match=r"feature 'p8'.*nothing was changed"):
-        get_stage("local_map").run({"region": "p_region", "repeats": 1}, rig.context())
+        get_stage("local_map").run(
+            {"region": "p_region", "repeats": 1, "max_std": "unchecked"}, rig.context()
+        )
     assert rig.db.head() == head and rig.db.region_model("p_region") is None
 
 

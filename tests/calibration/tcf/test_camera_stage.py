@@ -55,7 +55,9 @@ def test_camera_tcf_recovers_the_true_tcf_without_robot_errors(tmp_path, seed) -
 def test_camera_tcf_is_exact_without_noise(tmp_path) -> None:
     spec = scara_spec(robot_errors=False, robot={"repeatability": 1e-9}, camera={"noise_sigma": 0})
     rig = Rig(tmp_path, spec, 4)
-    c = get_stage("camera_tcf").run({"repeats": 1, "extra": 0}, rig.context())
+    c = get_stage("camera_tcf").run(
+        {"repeats": 1, "extra": 0, "max_std": "unchecked"}, rig.context()
+    )
     dxy, dth = errors(rig, c)
     assert dxy < NOISE_FREE_XY and dth < NOISE_FREE_THETA, (dxy * 1e6, math.degrees(dth) * 3600)
 
