@@ -6,9 +6,10 @@ tool touching off and the camera focusing), the camera TCF (`camera_tcf`: every 
 the camera's), each vacuum tool that carries a stylus on the tablet (`tablet_tcf`), the local map of
 every region a target lies in (`local_map`), then each picked part that carries at least two
 fiducials, located as delivered (`rigid_body`, 2-D, through its region's map). With `skip_unchanged:
-true`, a stage whose output (a tool's TCF, a region's model, a part's frame) was last written by
-that same stage and by nothing since is left out: its inputs have not changed since its last
-accepted run.
+true`, a stage whose output (a tool's TCF, a region's model) was last written by that same stage
+and by nothing since is left out: its inputs have not changed since its last accepted run. A
+part's location is never unchanged: parts are delivered again with every batch, so `rigid_body`
+always runs.
 
 Nothing the task needs is left out without a word: a picked part with fewer than two
 fiducials, or a vacuum tool with no stylus or no tablet to calibrate its TCF on, is an error
@@ -127,7 +128,8 @@ def derive(
         def output(stage: str, o: dict[str, Any]) -> str:
             return o.get("region") or o.get("frame") or o.get("tool") or ""
 
-        out = [(s, o) for s, o in out if _last_stage(db, output(s, o)) != s]
+        # a part's location is never unchanged: parts are delivered again with every batch
+        out = [(s, o) for s, o in out if s == "rigid_body" or _last_stage(db, output(s, o)) != s]
     return out
 
 

@@ -27,6 +27,8 @@ from robline.sensors.tablet import Tablet
 #: `check_path(Q, label)`: raise CalibrationError if the joint path Q (N, nq) [rad | m]
 #: collides with the cell; `label` says which move it is
 PathCheck = Callable[[np.ndarray, str], None]
+#: told of each move a stage makes: (moves done, moves planned or None, the move's name)
+Progress = Callable[[int, "int | None", str], None]
 
 
 @dataclass(frozen=True)
@@ -50,14 +52,16 @@ class Correction:
 @dataclass
 class StageContext:
     """What a stage may use: the database, the cell's robot (models, IK), the controller to
-    measure with (None while only checking), the joints the robot is at [rad | m], and
-    `check_path` (None: the caller checks no collisions)."""
+    measure with (None while only checking), the joints the robot is at [rad | m],
+    `check_path` (None: the caller checks no collisions) and `progress` (None: nobody is
+    told of each move; the CLI shows a bar on a terminal)."""
 
     db: CellDatabase
     robot: CellRobot
     controller: Controller | None
     q: np.ndarray
     check_path: PathCheck | None = None
+    progress: Progress | None = None
 
     def running(self, stage: str) -> Controller:
         """The controller to run `stage` on; CalibrationError while only checking."""
@@ -123,4 +127,11 @@ def apply_correction(db: CellDatabase, correction: Correction, base: int | None 
     )
 
 
-__all__ = ["CalibrationStage", "Correction", "PathCheck", "StageContext", "apply_correction"]
+__all__ = [
+    "CalibrationStage",
+    "Correction",
+    "PathCheck",
+    "Progress",
+    "StageContext",
+    "apply_correction",
+]

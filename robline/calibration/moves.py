@@ -110,13 +110,22 @@ class Mover:
     each move is checked with `check_path` (if given) before it runs."""
 
     def __init__(
-        self, robot: Any, controller: Any, scale: float = SPEED_SCALE, check_path: Any = None
+        self,
+        robot: Any,
+        controller: Any,
+        scale: float = SPEED_SCALE,
+        check_path: Any = None,
+        progress: Any = None,
+        total: int | None = None,
     ) -> None:
         self.robot = robot
         self.controller = controller
         self.scale = scale
         self.check_path = check_path
         self.motion_time = 0.0  #: [s] the controller's time for the moves
+        self.progress = progress  #: told of each move: (done, total, what), or None
+        self.total = total  #: the moves planned, if known
+        self.done = 0
 
     def go(self, q_goal: np.ndarray, what: str) -> np.ndarray:
         """Move to `q_goal`; the joints the controller then reports [rad | m]."""
@@ -131,6 +140,9 @@ class Mover:
         self.motion_time += result.duration
         if result.stopped:
             raise CalibrationError(f"stopped during the move to {what}: nothing was changed")
+        self.done += 1
+        if self.progress is not None:
+            self.progress(self.done, self.total, what)
         return self.controller.joints()
 
 

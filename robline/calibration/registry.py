@@ -47,6 +47,11 @@ def get_stage(name: str) -> CalibrationStage:
     """The stage called `name`, or a clear error saying it is unknown or not available yet."""
     if name in STAGES:
         return STAGES[name]()
+    if name == "touch_off":
+        raise CalibrationError(
+            "touch_off is not a stage of its own: a tool's Z is touched off by tcf_z, a part's "
+            "height by rigid_body (touch: vacuum, mode: 3d)"
+        )
     if name in PLANNED_STAGES:
         raise CalibrationError(
             f"calibration stage {name!r} is not available yet in this version "

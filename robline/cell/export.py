@@ -61,13 +61,14 @@ def _pose(T: np.ndarray) -> dict[str, Any]:
     return out
 
 
-def _path(path: str, base_dir: str, dest_dir: Path) -> str:
+def _path(path: str, base_dir: str, dest_dir: Path | None) -> str:
+    """`path` (relative to `base_dir`) relative to `dest_dir`, or absolute without one."""
     p = Path(path)
     full = p if p.is_absolute() else Path(base_dir) / p
-    return os.path.relpath(full, dest_dir)
+    return str(full.resolve()) if dest_dir is None else os.path.relpath(full, dest_dir)
 
 
-def _shape(shape: dict[str, Any], base_dir: str, dest_dir: Path) -> dict[str, Any]:
+def _shape(shape: dict[str, Any], base_dir: str, dest_dir: Path | None) -> dict[str, Any]:
     if "box" in shape:
         return {"box": [_mm(v) for v in shape["box"]]}
     if "mesh" in shape:
@@ -76,7 +77,7 @@ def _shape(shape: dict[str, Any], base_dir: str, dest_dir: Path) -> dict[str, An
     return {key: {k: _mm(v) for k, v in shape[key].items()}}
 
 
-def _attrs(frame: FrameSpec, base_dir: str, dest_dir: Path) -> dict[str, Any]:
+def _attrs(frame: FrameSpec, base_dir: str, dest_dir: Path | None) -> dict[str, Any]:
     a = frame.attrs
     out: dict[str, Any] = {}
     if "size" in a:
@@ -104,11 +105,14 @@ def _joint(j: JointSpec) -> dict[str, Any]:
 
 
 def cell_to_dict(
-    spec: CellSpec, dest_dir: str | Path = ".", virtual_cell: str | os.PathLike[str] | None = None
+    spec: CellSpec,
+    dest_dir: str | Path | None = ".",
+    virtual_cell: str | os.PathLike[str] | None = None,
 ) -> dict[str, Any]:
-    """The plain-data form of a cell file for `spec` (mm, deg); `virtual_cell` (a cell file)
-    is named relative to `dest_dir` if given."""
-    dest = Path(dest_dir).resolve()
+    """The plain-data form of a cell file for `spec` (mm, deg); its paths (URDF, meshes,
+    `virtual_cell`, a cell file) relative to `dest_dir`, or absolute with None (a text
+    whose folder is not known: standard output)."""
+    dest = None if dest_dir is None else Path(dest_dir).resolve()
     base = spec.frames[BASE]
     robot: dict[str, Any] = {"name": spec.robot.name}
     if spec.robot.model is not None:
@@ -181,9 +185,12 @@ def cell_to_dict(
 
 
 def export_cell(
-    spec: CellSpec, dest_dir: str | Path = ".", virtual_cell: str | os.PathLike[str] | None = None
+    spec: CellSpec,
+    dest_dir: str | Path | None = ".",
+    virtual_cell: str | os.PathLike[str] | None = None,
 ) -> str:
-    """Cell-file YAML text for `spec`, with paths relative to `dest_dir`; `virtual_cell`: the
+    """Cell-file YAML text for `spec`, with paths relative to `dest_dir` (None: absolute);
+    `virtual_cell`: the
     cell file whose virtual cell the cell runs on (the module docstring), if any."""
     header = (
         "# robline cell file (exported). Lengths in mm, angles in deg; poses in the\n"

@@ -17,6 +17,7 @@ from typing import Any
 import yaml
 
 from robline.cli.format import shown_path
+from robline.cli.progress import move_bars
 from robline.cli.reports import plain_json, report
 from robline.cli.run import add_sim_option, same_cell, virtual_cell_file
 from robline.errors import RoblineError
@@ -72,7 +73,11 @@ def add_commands(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> No
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("stage", help="the stage: tcf_z, camera_tcf, tablet_tcf, rigid_body, local_map")
+    p.add_argument(
+        "stage",
+        help="the stage: tcf_z, camera_tcf, tablet_tcf, rigid_body, local_map (a touch-off is "
+        "tcf_z's for a tool's Z, rigid_body's with touch for a part's height)",
+    )
     p.add_argument("--db", required=True, help="the cell database to calibrate and update")
     p.add_argument("--tool", help="the tool to calibrate (default: the stage's own choice)")
     p.add_argument(
@@ -98,7 +103,14 @@ def add_commands(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> No
         action="store_true",
         help="measure and show the result, but do not change the database",
     )
-    p.add_argument("--json", help="write the correction (statistics, raw samples) here as JSON")
+    p.add_argument(
+        "--json",
+        nargs="?",
+        const="-",
+        metavar="FILE",
+        help="the correction (statistics, raw samples) as JSON: on standard output (the report "
+        "then on standard error), or into FILE",
+    )
     p.set_defaults(run=_calibrate)
 
 
@@ -153,31 +165,42 @@ def _calibrate(args: argparse.Namespace) -> int:
                 StageContext(db, robot, None, cell.joints(), check), [(q0, start)], SPEED_SCALE
             )
         stage.check(options, StageContext(db, robot, None, q0, check))
+        out = sys.stderr if args.json == "-" else sys.stdout  # JSON alone on stdout
         print(
             f"robline calibrate {args.stage}: database {args.db} (revision {db.head()}); "
             f"virtual cell seed {cell.seed} ({shown_path(sim.virtual_cell)})",
             flush=True,
+            file=out,
         )
         try:
             if start is not None:
                 go_to_start(robot, cell, q0, check, f"the start ({start})")
             base = db.head()  # what the stage reads: its correction is checked against it
-            correction = stage.run(options, StageContext(db, robot, cell, cell.joints(), check))
+            bars = move_bars(args.stage)
+            try:
+                correction = stage.run(
+                    options, StageContext(db, robot, cell, cell.joints(), check, bars)
+                )
+            finally:
+                if bars is not None:
+                    bars.close()
         except CalibrationError as exc:
             print(f"robline: {exc}", file=sys.stderr)
             return 1
-        print()
-        print("\n".join(report(correction.result)))
-        if args.json:
+        print(file=out)
+        print("\n".join(report(correction.result)), file=out)
+        if args.json == "-":
+            print(json.dumps(plain_json(correction.data), indent=2))
+        elif args.json:
             Path(args.json).write_text(
                 json.dumps(plain_json(correction.data), indent=2), encoding="utf-8"
             )
-            print(f"wrote {args.json}")
+            print(f"wrote {args.json}", file=out)
         if args.dry_run:
-            print("\n--dry-run: the database is unchanged")
+            print("\n--dry-run: the database is unchanged", file=out)
             return 0
         rev = apply_correction(db, correction, base)
-        print(f"\nrevision {rev}: {correction.reason}")
+        print(f"\nrevision {rev}: {correction.reason}", file=out)
     return 0
 
 

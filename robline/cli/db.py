@@ -368,7 +368,8 @@ def _history(args: argparse.Namespace) -> int:
 
 def _export(args: argparse.Namespace) -> int:
     with _open(args) as db:
-        dest = Path(args.output).resolve().parent if args.output else Path.cwd()
+        # paths relative to the file written; absolute on standard output (redirected anywhere)
+        dest = Path(args.output).resolve().parent if args.output else None
         virtual_cell = db.virtual_cell()
         text = export_cell(db.spec(args.revision), dest, virtual_cell)
     if virtual_cell is None:

@@ -72,7 +72,7 @@ def tcf_report(r: CameraTcfResult | TabletTcfResult) -> list[str]:
     ]
     old, new = r.old, r.new
     lines.append(
-        f"written ({r.method}): x {new[0] * TO_MM:.4f} y {new[1] * TO_MM:.4f} mm"
+        f"new ({r.method}): x {new[0] * TO_MM:.4f} y {new[1] * TO_MM:.4f} mm"
         + (f" theta {new[2] * TO_DEG:.4f} deg" if angle else "")
         + f"   was x {old[0] * TO_MM:.4f} y {old[1] * TO_MM:.4f} mm"
         + (f" theta {old[2] * TO_DEG:.4f} deg" if angle else "")
@@ -104,7 +104,7 @@ def pose_report(r: CameraPoseResult) -> list[str]:
             f"{len(r.dots)} dots of {r.pattern!r} ({n_read} read), weighted least squares; z from "
             "the dots' blur against their depth"
         ),
-        table(heads, [row("written", new), row("was", old)], right=list(range(1, 7))),
+        table(heads, [row("new", new), row("was", old)], right=list(range(1, 7))),
         (
             f"moved {r.change[0] * TO_MM:.4f} mm, {r.change[1] * TO_DEG:.4f} deg; fit std x "
             f"{std[0] * TO_MM:.4f} y {std[1] * TO_MM:.4f} mm theta {std[2] * TO_DEG:.4f} deg tilt "

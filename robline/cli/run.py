@@ -21,13 +21,14 @@ from robline.cell.loader import CellFile, load_cell_file
 from robline.cell.spec import CellSpec
 from robline.cli import reports
 from robline.cli.format import shown_path, table
+from robline.cli.progress import move_bars
 from robline.cli.reports import plain_json
 from robline.control.controller import Controller
 from robline.errors import DatabaseError, PlanError, RoblineError, TaskFileError
 from robline.geometry import DEG, MM
 from robline.job.runner import Job, Plan, RunResult, start_joints
 from robline.task import parse_task
-from robline.task.steps import TaskScript
+from robline.task.steps import Calibrate, TaskScript
 from robline.trajectory.csvio import sidecar, write_trajectory
 from robline.trajectory.timeline import resample
 from robline.trajectory.types import SAMPLE_DT
@@ -226,7 +227,21 @@ def _plan_summary(plan: Plan) -> str:
 
 
 def _check(args: argparse.Namespace) -> int:
-    script = parse_or_report(args.task)
+    if not args.json:
+        return _check_plan(args)
+    try:  # with --json a problem of any kind is JSON too
+        return _check_plan(args)
+    except TaskFileError as exc:
+        errors = str(exc).splitlines()
+    except RoblineError as exc:
+        errors = [str(exc)]
+    print(json.dumps({"task": args.task, "ok": False, "errors": errors}, indent=2))
+    print("\n".join(errors), file=sys.stderr)
+    return 2
+
+
+def _check_plan(args: argparse.Namespace) -> int:
+    script = parse_task(args.task) if args.json else parse_or_report(args.task)
     if script is None:
         return 2
     with database_of(script, args.db, create=False) as (db, note):
@@ -234,6 +249,7 @@ def _check(args: argparse.Namespace) -> int:
         t0 = time.perf_counter()
         plan = job.plan(start_joints(job))
         elapsed = time.perf_counter() - t0
+    n_cal = sum(isinstance(step, Calibrate) for step in script.steps)
     if args.json:
         print(
             json.dumps(
@@ -242,6 +258,7 @@ def _check(args: argparse.Namespace) -> int:
                     "ok": plan.ok,
                     "errors": [str(e) for e in plan.errors],
                     "planned_cycle_time_s": plan.duration,
+                    "calibrate_steps_not_timed": n_cal,
                     "planning_time_s": elapsed,
                     "profile_s": plan.profile,
                     "targets": [
@@ -265,8 +282,14 @@ def _check(args: argparse.Namespace) -> int:
         print(f"{args.task}: {len(plan.errors)} problem(s); nothing would move", file=sys.stderr)
         return 2
     if not args.json:
+        untimed = (
+            f" (without its {n_cal} calibrate step(s): a stage's moves are planned when it "
+            "runs, from what it measures; `robline run` reports the whole robot time)"
+            if n_cal
+            else ""
+        )
         print(
-            f"{args.task}: ok against {note}: {_plan_summary(plan)}; checked in "
+            f"{args.task}: ok against {note}: {_plan_summary(plan)}{untimed}; checked in "
             f"{elapsed * 1e3:.0f} ms"
         )
     return 0
@@ -335,7 +358,12 @@ def _run(args: argparse.Namespace) -> int:
             f"{cell.seed} ({shown_path(sim.virtual_cell)})"
         )
         with _signals(job, cell):
-            result = job.run(cell, progress=lambda msg: print(msg, flush=True))
+            bars = move_bars("calibrating")
+            try:
+                result = job.run(cell, progress=lambda msg: print(msg, flush=True), moves=bars)
+            finally:
+                if bars is not None:
+                    bars.close()
         placements = placement_report(cell)
         errors = robot_errors(cell, job.robot, db.snapshot()) if result.plan.ok else []
         report = _report(script, result, placements, errors, args)

@@ -19,6 +19,7 @@ from typing import cast
 import numpy as np
 
 from robline.calibration.auto import expand
+from robline.calibration.base import Progress as StageProgress
 from robline.calibration.base import StageContext, apply_correction
 from robline.calibration.registry import get_stage
 from robline.calibration.results import StageResult
@@ -145,6 +146,7 @@ class Job:
         self.world: CollisionWorld | None = None
         self.profile: dict[str, float] = defaultdict(float)
         self._stop_reason: str | None = None
+        self._moves: StageProgress | None = None  # told of each calibration move (run)
 
     # -- planning ---------------------------------------------------------------------------
     def _fresh_world(self) -> CollisionWorld | None:
@@ -201,7 +203,13 @@ class Job:
         if hit is not None:
             where = f"{traj.t[hit.index]:.2f} s into the motion" if len(traj) > 1 else "at its goal"
             pairs = ", ".join(f"{a} with {b}" for a, b in hit.report.pairs)
-            raise PlanError(f"{m.label}: collision {where}: {pairs}")
+            hint = ""
+            if m.label == "home" and self.robot.home is None and not self.script.home:
+                hint = (
+                    " (neither the cell's robot.home nor the task's home: is given, so home is "
+                    "where the robot started: give one of them)"
+                )
+            raise PlanError(f"{m.label}: collision {where}: {pairs}{hint}")
 
     def _path_checker(
         self, world: CollisionWorld | None
@@ -291,9 +299,17 @@ class Job:
         """Ask a running job to stop at the next chance (signal handlers call this)."""
         self._stop_reason = reason
 
-    def run(self, controller: Controller, progress: Progress | None = None) -> RunResult:
-        """Check everything, then execute step by step (late binding); nothing moves on an error."""
+    def run(
+        self,
+        controller: Controller,
+        progress: Progress | None = None,
+        moves: StageProgress | None = None,
+    ) -> RunResult:
+        """Check everything, then execute step by step (late binding); nothing moves on an
+        error. `progress` is told each step's label, `moves` each move of a calibration
+        stage (`StageContext.progress`)."""
         say = progress or (lambda _msg: None)
+        self._moves = moves
         self._stop_reason = None
         q0 = controller.joints()
         plan = self.plan(q0)
@@ -404,6 +420,7 @@ class Job:
                         controller,
                         controller.joints(),
                         self._path_checker(world),
+                        self._moves,
                     ),
                 )
             except CalibrationError:
@@ -419,9 +436,11 @@ class Job:
     def _where(self, index: int, runs: list[StepRun], t: Timed | None = None) -> str:
         label = self.script.steps[index].mark
         during = f" during {t.item.label}" if t is not None else " before it started"
+        done = sum(1 for r in runs if r.index < index)  # the cut step is not done
         return (
             f"stopped ({self._stop_reason or 'controller stop'}) at step {index + 1} "
-            f"({label}){during}; {len(runs)} step(s) done"
+            f"({label}){during}; {done} step(s) done"
+            + (f", step {index + 1} cut short" if t is not None else "")
         )
 
 

@@ -124,7 +124,7 @@ def test_calibrate_not_available_yet_is_a_located_error(db, task) -> None:
     plan = Job(task("  - calibrate: {stage: touch_off, frame: p_ref}\n"), db).plan(
         np.array([0.0, 1.5, -0.1, 0.0])
     )
-    assert len(plan.errors) == 1 and "not available yet" in plan.errors[0].message
+    assert len(plan.errors) == 1 and "not a stage of its own" in plan.errors[0].message
     assert plan.errors[0].mark.line == 6
 
 

@@ -73,7 +73,7 @@ def test_robline_calibrate_prints_the_table_and_writes_the_database(tmp_path, ca
     assert main(["calibrate", "camera_tcf", "--db", str(path), "-o", "nope=1"]) == 2
     assert "unknown option 'nope'" in capsys.readouterr().err
     assert main(["calibrate", "touch_off", "--db", str(path)]) == 2
-    assert "not available yet" in capsys.readouterr().err
+    assert "touch_off is not a stage of its own" in capsys.readouterr().err
 
 
 def test_a_stop_during_a_stage_is_reported_as_a_stop(db, task) -> None:
@@ -140,13 +140,21 @@ def test_calibrate_auto_derives_the_stages_the_task_needs(db, task) -> None:
 def test_calibrate_auto_can_skip_what_has_not_changed(db, task) -> None:
     from robline.calibration.auto import derive
 
-    script = task("  - calibrate: {stage: auto, skip_unchanged: true}\n  - movej: hole1\n")
+    script = task(
+        "  - calibrate: {stage: auto, skip_unchanged: true}\n  - movej: hole1\n"
+        "  - pick: chip1\n  - place: {part: chip1, at: hole1}\n"
+    )
     T = db.resolve("flange", "camera")
     db.apply({"camera": T}, "calibration", "test: as if camera_tcf ran", {"stage": "camera_tcf"})
+    chip = db.resolve("p_ref", "chip1")
+    db.apply({"chip1": chip}, "calibration", "test: as if located", {"stage": "rigid_body"})
+    # the camera is left out; the part is located again: it is delivered with every batch
     assert [s for s, _ in derive(script, db, skip_unchanged=True)] == [
         "tcf_z",
         "tablet_tcf",
         "local_map",
+        "local_map",
+        "rigid_body",
     ]
     with pytest.raises(PlanError, match="unknown option 'skip'"):
         Job(task("  - calibrate: {stage: auto, skip: true}\n"), db)

@@ -90,7 +90,7 @@ class LocalMapStage(CalibrationStage):
         s = plan_map(options, context)  # every move checked before the first one
         robot = context.robot
         camera = context.camera(STAGE, s.camera)
-        mover = Mover(robot, ctrl, s.speed, context.check_path)
+        mover = Mover(robot, ctrl, s.speed, context.check_path, context.progress, len(s.looks) + 2)
         mover.go(s.q_approach, f"the approach above {s.looks[0].feature!r}")
         readings: list[MapReading] = []
         flange: list[np.ndarray] = []  # the nominal T_m_e at each reading [m]

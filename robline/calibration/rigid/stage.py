@@ -69,7 +69,7 @@ class RigidBodyStage(CalibrationStage):
         camera = context.camera("rigid_body", s.camera)
         model = CameraModel.from_tool(robot.tools[s.camera].params)
         T_e_v = robot.T_e_tcf(s.camera)
-        mover = Mover(robot, ctrl, s.speed, context.check_path)
+        mover = Mover(robot, ctrl, s.speed, context.check_path, context.progress)
         seen: dict[str, FeatureDeviation] = {}
         T_m_F = robot.T_m_frame(s.frame)
         comp = Compensator(robot.error_jacobian)

@@ -307,7 +307,8 @@ class CameraTcfStage(CalibrationStage):
         _check_moves(context, setup)
         robot = context.robot
         camera = context.camera("camera_tcf", setup.tool)
-        mover = Mover(robot, ctrl, setup.speed, context.check_path)
+        total = len(setup.configs) + 2
+        mover = Mover(robot, ctrl, setup.speed, context.check_path, context.progress, total)
         capture_time = [0.0]
 
         def look(role: str) -> tuple[np.ndarray, np.ndarray, tuple[float, float]]:

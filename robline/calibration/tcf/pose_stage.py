@@ -142,7 +142,8 @@ def run_pose(options: Mapping[str, Any], context: StageContext) -> Correction:
     check_chain(context, _chain(setup), setup.speed)
     robot = context.robot
     camera = context.camera(STAGE, setup.tool)
-    mover = Mover(robot, ctrl, setup.speed, context.check_path)
+    total = 2 + len(setup.scan) + len(setup.views) + 1
+    mover = Mover(robot, ctrl, setup.speed, context.check_path, context.progress, total)
     capture = [0.0]
 
     def look(what: str) -> PoseReading:

@@ -366,7 +366,7 @@ class TabletTcfStage(CalibrationStage):
                 f"(by {(setup.hover - tablet.reading_height) * 1e3:g} mm): "
                 "lower `hover`; nothing moved"
             )
-        mover = Mover(robot, ctrl, setup.speed, context.check_path)
+        mover = Mover(robot, ctrl, setup.speed, context.check_path, context.progress)
         if setup.face_touch is not None:
             setup = _find_face(setup, options, context, mover)
         readings: list[TabletSample] = []

@@ -266,7 +266,7 @@ class TcfZStage(CalibrationStage):
         _check_moves(context, s)
         robot = context.robot
         cam = None if s.camera is None else context.camera("tcf_z", s.camera, "; nothing moved")
-        mover = Mover(robot, ctrl, s.speed, context.check_path)
+        mover = Mover(robot, ctrl, s.speed, context.check_path, context.progress)
         heights = _touch_offs(s, robot, ctrl, mover) if s.touch else []
         s = centred_scan(s, context, heights)
         curve: list[float] = []
