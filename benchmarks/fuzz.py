@@ -1,6 +1,6 @@
 """Fuzz the cell loader and the task parser with mutated shipped files (issue 16).
 
-    .venv/bin/python benchmarks/fuzz.py [--inputs 10000] [--seed 0] [--jobs 2] [--show 5]
+    .venv/bin/python benchmarks/fuzz.py [--inputs 10000] [--seed 0] [--jobs 2] [--show 5] [--cli]
 
 Each input is a shipped cell (`cells/*.yaml`, its `simulation:` section checked too) or task
 (`tasks/*.yaml`) with one to three mutations (`robline_fuzz.mutate`: a value replaced by a
@@ -14,7 +14,9 @@ is classed as
 - traceback: any other exception;
 - slow: over `SLOW_S` (a hang, an alias bomb), whatever the outcome.
 
-It prints the counts by class and kind of mutation, and the first `--show` examples of each
+With `--cli` each input goes through the command line instead (`robline db init` for a
+cell, `robline check` for a task; an exit that says `internal error` is a traceback, and
+every line of a refusal must be located). It prints the counts by class and kind of mutation, and the first `--show` examples of each
 bad class. A benchmark, not a test (tests/fuzz/test_loaders_fuzz.py runs a bounded budget in
 CI); it asserts nothing.
 """
@@ -25,6 +27,7 @@ import argparse
 import collections
 import os
 import re
+import subprocess
 import sys
 import tempfile
 import time
@@ -57,17 +60,58 @@ def run_one(job: tuple[int, int]) -> tuple[str, str, str, float]:
     return outcome, "+".join(kinds), message.splitlines()[0][:160] if message else "", dt
 
 
+def run_cli(job: tuple[int, int]) -> tuple[str, str, str, float]:
+    """Input `job` through the command line: `robline db init` (a cell) or `robline check`
+    (a task), classed as `run_one` classes; an exit with `internal error` is a traceback."""
+    seed, index = job
+    rng = np.random.default_rng(np.random.SeedSequence((seed, index, 1)))
+    name = FILES[int(rng.integers(len(FILES)))]
+    text, kinds = mutate((ROOT / name).read_text(), rng)
+    with tempfile.TemporaryDirectory() as d:
+        path = Path(d) / Path(name).name
+        path.write_text(text, encoding="utf-8", errors="surrogatepass")
+        (Path(d) / "scara").symlink_to(ROOT / "cells" / "scara")
+        argv = (["db", "init", str(path), "--db", str(Path(d) / "c.db")] if name.startswith(
+            "cells/") else ["check", str(path)])
+        env = {**os.environ, "ROBLINE_ALLOW_PATHS": str(ROOT)}
+        if not name.startswith("cells/"):  # the task's cell beside it, as in tasks/
+            text = text.replace("../cells/", str(ROOT / "cells") + "/")
+            path.write_text(text, encoding="utf-8", errors="surrogatepass")
+        t0 = time.perf_counter()
+        try:
+            p = subprocess.run([sys.executable, "-m", "robline.cli", *argv], cwd=d, env=env,
+                               capture_output=True, text=True, timeout=SLOW_S * 3)
+            out, code = p.stderr, p.returncode
+        except subprocess.TimeoutExpired:
+            out, code = "timeout", -1
+        dt = time.perf_counter() - t0
+    if code == 0:
+        outcome = "accepted"
+    elif "internal error" in out or "Traceback" in out:
+        outcome = "traceback"
+    else:
+        lines = [ln.removeprefix("robline: error: ") for ln in out.strip().splitlines()]
+        ok = lines and all(LOCATED.match(ln) for ln in lines)
+        outcome = "refused" if ok else "refused, unlocated"
+    if dt > SLOW_S:
+        outcome = "slow"
+    return outcome, "+".join(kinds), out.strip().splitlines()[0][:160] if out.strip() else "", dt
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--inputs", type=int, default=10_000)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1))
     ap.add_argument("--show", type=int, default=5)
+    ap.add_argument("--cli", action="store_true",
+                    help="through the command line (robline db init / check), one process each")
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
     jobs = [(args.seed, i) for i in range(args.inputs)]
     with Pool(args.jobs) as pool:
-        results = pool.map(run_one, jobs, chunksize=50)
+        results = pool.map(run_cli if args.cli else run_one, jobs,
+                           chunksize=1 if args.cli else 50)
     counts = collections.Counter(r[0] for r in results)
     by_kind: dict[str, collections.Counter[str]] = collections.defaultdict(collections.Counter)
     for outcome, kinds, _, _ in results:
