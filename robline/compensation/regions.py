@@ -51,6 +51,9 @@ class Compensation:
     revision: int | None = None
     delta: tuple[float, float, float] = (0.0, 0.0, 0.0)
     note: str = ""
+    #: the target lies in a mapped region whose map cannot be used for it (another arm
+    #: branch, a map of another robot): planned uncorrected, which a task must accept
+    unusable: bool = False
 
     @property
     def corrected(self) -> bool:
@@ -145,7 +148,12 @@ class Compensator:
             return T_m_tcf, q_goal, Compensation(target, None, note="outside every region")
         if r.map is None:
             why = r.error or f"in {r.name} (not mapped)"
-            return T_m_tcf, q_goal, Compensation(target, None, r.revision, note=why)
+            unusable = bool(r.error)  # a model there that cannot be used
+            return (
+                T_m_tcf,
+                q_goal,
+                Compensation(target, None, r.revision, note=why, unusable=unusable),
+            )
         if r.configuration is not None and not r.configuration.matches(configuration):
             return (
                 T_m_tcf,
@@ -155,6 +163,7 @@ class Compensator:
                     None,
                     r.revision,
                     note=f"in {r.name} on arm branch {configuration}, mapped on {r.configuration}",
+                    unusable=True,
                 ),
             )
         T_cmd, q, delta = compensate_q(

@@ -141,6 +141,7 @@ class Job:
         self.db = db
         self.robot = CellRobot(db)
         self.planner = Planner(self.robot)
+        self.planner.accept_uncorrected = self.script.accept_uncorrected
         self.dt = dt
         self.collisions = collisions
         self.world: CollisionWorld | None = None

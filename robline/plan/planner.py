@@ -71,6 +71,9 @@ class Planner:
         self._snap: Snapshot | None = None
         self._comp = Compensator(robot.error_jacobian)
         self._targets: list[Compensation] = []
+        #: plan a target whose region's map cannot be used there uncorrected (the task's
+        #: `uncorrected: accept`); else that is a problem
+        self.accept_uncorrected = False
 
     @property
     def snapshot(self) -> Snapshot:
@@ -189,6 +192,15 @@ class Planner:
         for c in self._targets:  # the first goal of each target stands for it
             first.setdefault(c.target, c)
         targets = tuple(first.values())
+        unusable = [c for c in targets if c.unusable]
+        if unusable and not self.accept_uncorrected:
+            c = unusable[0]
+            raise PlanError(
+                f"{label}: {c.target!r} cannot be planned corrected ({c.note}): command it on "
+                "the map's arm branch (configuration:), map the region on this one, or plan "
+                "it uncorrected with `uncorrected: accept` in the task header",
+                step.mark,
+            )
         return PlannedStep(index, step, label, tuple(items), revision, targets), s
 
     def _motion(

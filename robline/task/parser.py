@@ -65,7 +65,7 @@ from robline.task.steps import (
 DEFAULT_JOINT_SCALE = 0.5  #: joint moves at 50% of the joint limits unless told
 DEFAULT_LINE_SPEED = 0.05  #: straight lines at 50 mm/s unless told [m/s]
 HEADER_REQUIRED = ("task", "tool", "steps")
-HEADER_OPTIONAL = ("description", "cell", "db", "speed", "home")
+HEADER_OPTIONAL = ("description", "cell", "db", "speed", "home", "uncorrected")
 MOVE_KEYS = ("to", "offset", "tool_offset", "tool", "speed", "configuration")
 PICK_KEYS = ("part", "grip", "tool", "approach", "retract", "speed", "dwell")
 PLACE_KEYS = ("part", "at", "tool", "approach", "retract", "speed", "dwell")
@@ -210,6 +210,15 @@ class _TaskParser:
             j, ln, _ = v.speeds(doc["speed"], marks["speed"], "speed", self.p)
             joint, line = j or joint, ln or line
         home = v.joint_values(doc["home"], marks["home"], "home", self.p) if "home" in doc else {}
+        accept = False
+        if "uncorrected" in doc:
+            word = self.value(doc, "uncorrected", v.text, "uncorrected")
+            if word not in (None, "accept", "refuse"):
+                self.p.add(
+                    marks["uncorrected"],
+                    f"uncorrected must be accept or refuse, found {excerpt(word)}",
+                )
+            accept = word == "accept"
         steps = self.steps(doc["steps"], marks["steps"]) if "steps" in doc else []
         if self.p or name is None or tool is None or len(paths) != 1:
             return None
@@ -226,6 +235,7 @@ class _TaskParser:
             mark=doc.mark,
             marks=marks,
             description=description,
+            accept_uncorrected=accept,
         )
 
     def value(self, m: MarkedMap, key: str, read: Callable[..., Any], what: str, *args: Any) -> Any:

@@ -213,6 +213,9 @@ class TaskScript:
         default_factory=dict
     )  # header key -> position of its value
     description: str = ""
+    #: plan a target in a mapped region uncorrected when its map cannot be used there
+    #: (another arm branch, a map of another robot): `uncorrected: accept`; else a problem
+    accept_uncorrected: bool = False
 
     def __post_init__(self) -> None:
         if (self.cell is None) == (self.db is None):  # the parser reports this located

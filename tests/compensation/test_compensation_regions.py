@@ -16,6 +16,7 @@ from robline.cell.loader import load_cell
 from robline.compensation.correct import perturb, predict
 from robline.compensation.model import LocalMap
 from robline.compensation.regions import summary
+from robline.errors import PlanError
 from robline.geometry import inv, se3
 from robline.job.runner import Job
 from robline.plan.motion import Motion
@@ -156,9 +157,12 @@ def test_late_binding_a_branch_mismatch_and_a_stale_map(db, tmp_path) -> None:
     good = branch(db)
     other = "left" if good == "right" else "right"
     db.apply({}, "manual", "a map of the other arm branch", models={"a_region": model(other)})
+    with pytest.raises(PlanError, match=r"'hole3' cannot be planned corrected \(in a_region on"):
+        job.planner.plan_step(0, step, state)  # a silent miss otherwise
+    job.planner.accept_uncorrected = True  # the task's `uncorrected: accept`
     p1, _ = job.planner.plan_step(0, step, state)
     assert p1.revision == db.head() and not p1.targets[0].corrected
-    assert "arm branch" in p1.targets[0].note
+    assert "arm branch" in p1.targets[0].note and p1.targets[0].unusable
     rev = db.apply({}, "calibration", "remap", models={"a_region": model(good)})
     p2, _ = job.planner.plan_step(0, step, state)
     assert p2.revision == rev and p2.targets[0].corrected and p2.targets[0].revision == rev
@@ -170,6 +174,9 @@ def test_late_binding_a_branch_mismatch_and_a_stale_map(db, tmp_path) -> None:
     db.apply({}, "manual", "a model robline cannot read", models={"a_region": {"kind": "x"}})
     p4, _ = job.planner.plan_step(0, step, state)
     assert not p4.targets[0].corrected and "not a usable local map" in p4.targets[0].note
+    job.planner.accept_uncorrected = False
+    with pytest.raises(PlanError, match="not a usable local map"):
+        job.planner.plan_step(0, step, state)
 
 
 def test_the_assembly_task_plans_with_both_boards_mapped(db, tmp_path) -> None:
