@@ -41,6 +41,8 @@ sys.path.insert(0, str(ROOT / "tests" / "fuzz"))
 from robline_fuzz import FILES, LOCATED, load_one, mutate  # noqa: E402
 
 SLOW_S = 10.0  #: a run over this is a hang
+#: `robline check`'s closing line after its located problems
+SUMMARY = re.compile(r"^\S+: \d+ problem\(s\); nothing would move$")
 
 
 def run_one(job: tuple[int, int]) -> tuple[str, str, str, float]:
@@ -91,6 +93,7 @@ def run_cli(job: tuple[int, int]) -> tuple[str, str, str, float]:
         outcome = "traceback"
     else:
         lines = [ln.removeprefix("robline: error: ") for ln in out.strip().splitlines()]
+        lines = [ln for ln in lines if not SUMMARY.match(ln)]  # check's closing count
         ok = lines and all(LOCATED.match(ln) for ln in lines)
         outcome = "refused" if ok else "refused, unlocated"
     if dt > SLOW_S:
@@ -138,5 +141,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    re.compile("")  # (the module is imported by the workers: nothing to set up)
     sys.exit(main())

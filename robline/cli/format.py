@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import shutil
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -11,12 +12,29 @@ import numpy as np
 from robline.geometry import DEG, MM, matrix_to_rpy, pose_error
 
 
+def terminal_width() -> int:
+    """The terminal's width in columns (`COLUMNS`, else the terminal's, else 100)."""
+    return shutil.get_terminal_size((100, 24)).columns
+
+
 def table(
-    headers: Sequence[str], rows: Sequence[Sequence[object]], right: Sequence[int] = ()
+    headers: Sequence[str],
+    rows: Sequence[Sequence[object]],
+    right: Sequence[int] = (),
+    width: int | None = None,
 ) -> str:
-    """Rows as an aligned text table; columns listed in `right` are right-aligned."""
+    """Rows as an aligned text table; columns listed in `right` are right-aligned. The last
+    column is cut (with "...") so that a line fits `width` columns (None: no limit; the
+    JSON report keeps every text whole)."""
     cells = [[str(h) for h in headers]] + [[str(c) for c in r] for r in rows]
     widths = [max(len(r[i]) for r in cells) for i in range(len(headers))]
+    if width is not None and len(headers) > 1:
+        room = max(20, width - sum(widths[:-1]) - 2 * (len(headers) - 1))
+        if widths[-1] > room:
+            for r in cells:
+                if len(r[-1]) > room:
+                    r[-1] = r[-1][: room - 3] + "..."
+            widths[-1] = room
 
     def line(r: list[str]) -> str:
         return "  ".join(

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from robline.cell.db import CellDatabase
-from robline.cli.format import pose_json, rpy_deg, table, xyz_mm
+from robline.cli.format import pose_json, rpy_deg, table, terminal_width, xyz_mm
 from robline.errors import IKError, RoblineError, SourceMark, TaskFileError
 from robline.geometry import DEG, MM
 from robline.plan.targets import tcf_on_target
@@ -35,10 +35,17 @@ def add_commands(
         description="Forward kinematics of a tool's TCF (its frame in the database "
         "now) for joint values in deg (mm for prismatic joints).",
         formatter_class=argparse.RawDescriptionHelpFormatter,
-        epilog="example:\n  robline fk --db scara.db --tool vacuum 10 45 -120 30",
+        epilog="examples:\n  robline fk --db scara.db --tool vacuum 10 45 -120 30\n"
+        "  robline fk --db scara.db --tool vacuum --frame a_ref 10 45 -120 30",
     )
     p.add_argument("joints", nargs="+", type=float, help="joint values [deg | mm], base to flange")
     p.add_argument("--tool", required=True, help="the tool whose TCF to report")
+    p.add_argument(
+        "--frame",
+        default="base",
+        help="report the TCF in this frame: base (the robot's, default), world, or any frame "
+        "of the cell (a board's reference, a target)",
+    )
     p.add_argument("--db", help="the cell database")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(run=lambda a: _fk(a, db_path(a)))
@@ -49,7 +56,10 @@ def add_commands(
         description="Inverse kinematics: put TOOL's TCF on TARGET (any frame, or a "
         "path like a_region/hole1), its Z axis along the target's -Z, optionally "
         "offset in the target's axes (--offset 0 0 10 = 10 mm above). Lists every "
-        "branch within joint limits, or says how far out of reach the pose is.",
+        "branch within joint limits, with what it collides with there (a tool on its "
+        "target touches it: offset the goal for the approach) and whether the joint move "
+        "from the robot's home reaches it collision-free; or says how far out of reach the "
+        "pose is.",
         formatter_class=argparse.RawDescriptionHelpFormatter,
         epilog="examples:\n  robline ik a_region/hole3 --tool vacuum --offset 0 0 10 "
         "--db scara.db\n  robline ik p1 --tool camera --configuration elbow=left "
@@ -94,17 +104,25 @@ def _fk(args: argparse.Namespace, path: Path) -> int:
                 f"{' '.join(f'{v:g}' for v in args.joints)}"
             )
         q = np.array(args.joints) * _units(cr)
-        T = cr.fk_tcf(q, args.tool)
+        T = cr.fk_tcf(q, args.tool)  # in the base frame m
+        frame = args.frame
+        if frame != "base":  # T_frame_tcf = T_frame_base T_base_tcf
+            T = db.resolve(frame, "base") @ T
         excess, joint = cr.robot.limit_violation(q)
         if args.json:
             print(
                 json.dumps(
-                    {"tool": args.tool, "T_base_tcf": pose_json(T), "within_limits": excess == 0.0},
+                    {
+                        "tool": args.tool,
+                        "frame": frame,
+                        f"T_{frame}_tcf": pose_json(T),
+                        "within_limits": excess == 0.0,
+                    },
                     indent=2,
                 )
             )
             return 0
-        print(f"{args.tool} TCF in base: xyz [mm] {xyz_mm(T)}   rpy [deg] {rpy_deg(T)}")
+        print(f"{args.tool} TCF in {frame}: xyz [mm] {xyz_mm(T)}   rpy [deg] {rpy_deg(T)}")
         if excess > 0:
             print(f"note: joint {joint} is outside its limits")
     return 0
@@ -141,6 +159,7 @@ def _ik(args: argparse.Namespace, path: Path) -> int:
             solutions = [cr.solver.solve(T_m_e, configuration=wanted)]
         units = _units(cr)
         names = cr.robot.limits.names
+        checks = [_assess(cr, db, s.q) for s in solutions]
         if args.json:
             print(
                 json.dumps(
@@ -157,8 +176,10 @@ def _ik(args: argparse.Namespace, path: Path) -> int:
                                 "joints": dict(
                                     zip(names, (float(v) / u for v, u in zip(s.q, units)))
                                 ),
+                                "at_goal": at,
+                                "from_home": home,
                             }
-                            for s in solutions
+                            for s, (at, home) in zip(solutions, checks)
                         ],
                     },
                     indent=2,
@@ -170,11 +191,34 @@ def _ik(args: argparse.Namespace, path: Path) -> int:
             f"{len(solutions)} solution(s) within joint limits"
         )
         heads = ["branch"] + [f"{n} [{'mm' if u == MM else 'deg'}]" for n, u in zip(names, units)]
+        heads += ["at the goal", "from home"]
         rows = [
-            [str(s.configuration)] + [f"{v / u:.3f}" for v, u in zip(s.q, units)] for s in solutions
+            [str(s.configuration)] + [f"{v / u:.3f}" for v, u in zip(s.q, units)] + list(c)
+            for s, c in zip(solutions, checks)
         ]
-        print(table(heads, rows, right=list(range(1, len(heads)))))
+        print(table(heads, rows, right=list(range(1, len(names) + 1)), width=terminal_width()))
     return 0
+
+
+def _assess(cr: CellRobot, db: CellDatabase, q: np.ndarray) -> tuple[str, str]:
+    """What a branch meets: the colliding pairs at its joints (a tool on its target touches
+    it: offset the goal to see the approach), and whether the joint move from the robot's
+    home gets there without a collision ("free", the first collision, or why not)."""
+    from robline.robot.collision import CollisionWorld
+    from robline.trajectory.joint import plan_joint_move
+
+    world = CollisionWorld.from_cell(cr.robot, db)
+    pairs = world.check(q).pairs
+    at = "free" if not pairs else ", ".join(f"{a} with {b}" for a, b in pairs)
+    try:
+        traj = plan_joint_move(cr.parked, q, cr.robot.limits, 0.5)
+    except RoblineError as exc:
+        return at, f"cannot be planned: {exc}"
+    hit = world.check_path(traj.q[:-1]) if len(traj.q) > 1 else None
+    if hit is None:
+        return at, "free"
+    first = ", ".join(f"{a} with {b}" for a, b in hit.report.pairs)
+    return at, f"collides {traj.t[hit.index]:.2f} s in: {first}"
 
 
 __all__ = ["IKError", "add_commands"]

@@ -20,7 +20,7 @@ from robline.cell.db import CellDatabase
 from robline.cell.loader import CellFile, load_cell_file
 from robline.cell.spec import CellSpec
 from robline.cli import reports
-from robline.cli.format import shown_path, table
+from robline.cli.format import shown_path, table, terminal_width
 from robline.cli.progress import move_bars
 from robline.cli.reports import plain_json
 from robline.control.controller import Controller
@@ -493,6 +493,7 @@ def _print_run(result: RunResult, placements: list[Placement], placed_parts: set
             ["step", "what", "rev", "planned [s]", "executed [s]", "events"],
             rows,
             right=[0, 2, 3, 4],
+            width=terminal_width(),  # whole in the calibrations below and in --report
         )
     )
     done = [c for r in result.steps for c in r.calibrations]
@@ -541,6 +542,7 @@ def _print_run(result: RunResult, placements: list[Placement], placed_parts: set
             ],
             rows,
             right=[2, 3, 4, 5],
+            width=terminal_width(),
         )
     )
     placed = [p for p in placements if p.placed]

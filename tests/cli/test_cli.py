@@ -167,6 +167,7 @@ def test_ik_then_fk_puts_the_tool_on_the_target(db: Path, capsys) -> None:
     )
     solutions = json.loads(capsys.readouterr().out)["solutions"]
     assert {s["configuration"]["elbow"] for s in solutions} == {"left", "right"}
+    assert all(s["at_goal"] == "free" and s["from_home"] == "free" for s in solutions)
     for s in solutions:
         assert (
             run(
@@ -178,6 +179,13 @@ def test_ik_then_fk_puts_the_tool_on_the_target(db: Path, capsys) -> None:
         # hole3 in world: a_region (250, 180, 0) + a_ref (10, 10, 20) + (90, 40, 0), 10 mm above
         assert T["xyz_mm"] == pytest.approx([350, 230, 30], abs=1e-6)
         assert abs(T["rpy_deg"][0]) == pytest.approx(180, abs=1e-6)  # tool Z down
+        joints = map(str, s["joints"].values())
+        assert (
+            run("fk", *joints, "--tool", "vacuum", "--frame", "a_ref", "--db", str(db), "--json")
+            == 0
+        )
+        T = json.loads(capsys.readouterr().out)["T_a_ref_tcf"]  # in the board: hole3 (90, 40, 0)
+        assert T["xyz_mm"] == pytest.approx([90, 40, 10], abs=1e-6)
 
 
 def test_ik_out_of_reach_says_how_far(db: Path, capsys) -> None:
