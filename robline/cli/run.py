@@ -267,7 +267,11 @@ def _check_plan(args: argparse.Namespace) -> int:
                             "target": c.target,
                             "region": c.region,
                             "model_revision": c.revision,
-                            "delta": list(c.delta),
+                            "delta_mm_mm_deg": [  # as the run report's robot errors
+                                c.delta[0] / MM,
+                                c.delta[1] / MM,
+                                c.delta[2] / DEG,
+                            ],
                             "note": c.note,
                         }
                         for sp in plan.steps
