@@ -271,17 +271,30 @@ def locate(doc: Any, dotted: str) -> SourceMark | None:
     return mark
 
 
-def load_marked_file(path: str | Path) -> Any:
-    """Read and parse a YAML file (see `load_marked`)."""
+def read_text(path: str | Path, what: str = "file") -> str:
+    """A cell or task file's text, read safely: a regular file (not a device or a pipe,
+    which may never end), at most `MAX_BYTES`, UTF-8; `CellFileError` at 1:1 otherwise."""
     path = Path(path)
+    at = SourceMark(str(path), 1, 1)
     try:
-        if path.stat().st_size > MAX_BYTES:
+        if not path.is_file():
+            why = "no such file" if not path.exists() else "not a regular file"
+            raise CellFileError(f"cannot read the {what}: {why}", at)
+        with path.open("rb") as f:
+            data = f.read(MAX_BYTES + 1)
+        if len(data) > MAX_BYTES:
             raise CellFileError(
-                f"the file is {path.stat().st_size} bytes: robline reads cell and task files "
-                f"of at most {MAX_BYTES} (is it the right file?)",
-                SourceMark(str(path), 1, 1),
+                f"the {what} is over {MAX_BYTES} bytes: robline reads cell and task files of at "
+                f"most {MAX_BYTES} (is it the right file?)",
+                at,
             )
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise CellFileError(f"cannot read file: {exc}", SourceMark(str(path), 1, 1)) from None
-    return load_marked(text, str(path))
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise CellFileError(f"cannot read the {what}: not UTF-8 text ({exc.reason})", at) from None
+    except OSError as exc:
+        raise CellFileError(f"cannot read the {what}: {exc.strerror or exc}", at) from None
+
+
+def load_marked_file(path: str | Path) -> Any:
+    """Read and parse a YAML file (see `load_marked`, `read_text`)."""
+    return load_marked(read_text(path), str(path))

@@ -13,7 +13,7 @@ import sys
 from collections.abc import Sequence
 
 from robline import __version__
-from robline.errors import CellFileError, RoblineError
+from robline.errors import CellFileError, RoblineError, shortened
 
 EXIT_USER_ERROR = 2
 
@@ -89,7 +89,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(args.run(args) or 0)
     except RoblineError as exc:
         located = isinstance(exc, CellFileError) and exc.mark is not None
-        print(str(exc) if located else f"robline: error: {exc}", file=sys.stderr)
+        text = "\n".join(shortened(line) for line in str(exc).splitlines())  # short excerpts
+        print(text if located else f"robline: error: {text}", file=sys.stderr)
         return EXIT_USER_ERROR
     except KeyboardInterrupt:
         print("robline: interrupted", file=sys.stderr)

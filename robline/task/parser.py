@@ -44,7 +44,7 @@ from typing import Any
 
 from robline.cell.fields import plain, plain_problems, suggest, type_name
 from robline.cell.paths import confined, is_file
-from robline.cell.yamlio import MarkedList, MarkedMap, load_marked
+from robline.cell.yamlio import MarkedList, MarkedMap, load_marked, read_text
 from robline.errors import CellFileError, SourceMark, TaskFileError, excerpt
 from robline.task import values as v
 from robline.task.steps import (
@@ -129,11 +129,9 @@ def parse_task(path: str | Path) -> TaskScript:
     """Read and check a task file; raises `TaskFileError` listing every problem."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise TaskFileError(
-            [(SourceMark(str(path), 1, 1), f"cannot read the task file: {exc}")]
-        ) from exc
+        text = read_text(path, "task file")
+    except CellFileError as exc:
+        raise TaskFileError([(SourceMark(str(path), 1, 1), exc.message)]) from exc
     return parse_task_text(text, str(path), path.resolve().parent)
 
 

@@ -3,7 +3,9 @@ characters and integers past any float are refused at their position, fast."""
 
 from __future__ import annotations
 
+import os
 import time
+from pathlib import Path
 
 import pytest
 
@@ -89,3 +91,18 @@ def test_a_stages_options_must_be_plain_data() -> None:
 def test_an_excerpt_is_short() -> None:
     assert len(excerpt("x" * 10_000)) < 100 and "10000 characters" in excerpt("x" * 10_000)
     assert excerpt(10**5000) == f"an integer of {(10**5000).bit_length()} bits"
+
+
+def test_a_device_a_pipe_or_binary_is_refused_unread(tmp_path) -> None:
+    """Only a regular UTF-8 file is read: /dev/zero or a pipe would never end."""
+    fifo = tmp_path / "pipe.yaml"
+    os.mkfifo(fifo)
+    for path, phrase in ((Path("/dev/zero"), "not a regular file"), (fifo, "not a regular file")):
+        with pytest.raises(CellFileError, match=phrase):
+            load_marked_file(path)
+    binary = tmp_path / "b.yaml"
+    binary.write_bytes(bytes(range(128, 256)) * 4)
+    with pytest.raises(CellFileError, match="not UTF-8 text"):
+        load_marked_file(binary)
+    with pytest.raises(CellFileError, match="no such file"):
+        load_marked_file(tmp_path / "none.yaml")
