@@ -21,6 +21,7 @@ string. Syntax errors always raise.
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 from typing import Any
 
@@ -28,6 +29,8 @@ import yaml
 
 from robline.errors import CellFileError, SourceMark, excerpt
 
+#: the characters YAML 1.1 takes as line breaks besides CR and LF (NEL, LS, PS)
+_ODD_BREAKS = re.compile("[\u0085\u2028\u2029]")
 #: the largest cell or task file read [bytes] (the shipped ones are 4-15 kB)
 MAX_BYTES = 1_000_000
 #: the most values (mappings, lists, scalars) a document may expand to, its aliases counted
@@ -214,6 +217,14 @@ def load_marked(
             f"the file is {len(text)} characters long: robline reads cell and task files of "
             f"at most {MAX_BYTES} (is it the right file?)",
             SourceMark(filename, 1, 1),
+        )
+    odd = _ODD_BREAKS.search(text)
+    if odd is not None:  # YAML would break the line there, and every position after it shift
+        line, col = _line_col(text, odd.start())
+        raise CellFileError(
+            f"the character U+{ord(odd.group()):04X} is not allowed: YAML reads it as a line "
+            "break, an editor does not (write a plain line break, or remove it)",
+            SourceMark(filename, line, col),
         )
     loader = _Loader(text)
     loader.filename = filename

@@ -106,3 +106,12 @@ def test_a_device_a_pipe_or_binary_is_refused_unread(tmp_path) -> None:
         load_marked_file(binary)
     with pytest.raises(CellFileError, match="no such file"):
         load_marked_file(tmp_path / "none.yaml")
+
+
+@pytest.mark.parametrize("char", ["\x85", "\u2028", "\u2029"])
+def test_a_line_break_only_yaml_sees_is_refused_where_it_stands(char) -> None:
+    """NEL, LS and PS break a YAML line but not an editor's: every later position would be
+    off, so they are refused at their own."""
+    with pytest.raises(CellFileError, match="YAML reads it as a line break") as info:
+        load_marked(f"a: 1\nb: [1, 2{char}, 3]\nc: 3\n", "f.yaml")
+    assert (info.value.mark.line, info.value.mark.col) == (2, 9)
