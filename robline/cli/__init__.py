@@ -41,6 +41,7 @@ examples:
   robline ik a_region/hole3 --tool vacuum --offset 0 0 10 --db scara.db
                                         joint values, every branch, 10 mm above hole3
   robline fk 10 45 -120 30 --tool camera --db scara.db      where the camera TCF is
+  robline plot --db scara.db --report r.json -o figures     the calibration and the run, drawn
 
 Run `robline db --help` or `robline db COMMAND --help` for each command.
 Lengths on the command line are in mm, angles in deg.
@@ -52,6 +53,7 @@ def build_parser() -> argparse.ArgumentParser:
     from robline.cli import calibrate as cli_calibrate
     from robline.cli import db as cli_db
     from robline.cli import export as cli_export
+    from robline.cli import plot as cli_plot
     from robline.cli import robot as cli_robot
     from robline.cli import run as cli_run
 
@@ -71,6 +73,7 @@ def build_parser() -> argparse.ArgumentParser:
     cli_db.add_commands(sub)
     cli_robot.add_commands(sub, cli_db.db_path)
     cli_export.add_commands(sub)
+    cli_plot.add_commands(sub, cli_db.db_path)
     return parser
 
 

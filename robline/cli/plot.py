@@ -1,0 +1,63 @@
+"""`robline plot`: the figures of a cell's calibration and of a run, as PNG and SVG."""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from robline.errors import RoblineError
+
+EPILOG = """\
+examples:
+  robline run tasks/assembly.yaml --db scara.db --report run.json
+  robline plot --db scara.db --report run.json -o figures
+
+Writes, as PNG and SVG: for each calibration revision its statistics (camera_tcf and
+tablet_tcf: the repeats' x, y with the fit's 1 and 2 sigma ellipses and their histograms, as
+the paper's Tables I and II; local_map: the robot's error seen at each feature and the misses
+under the map), and from a run report the paper's Table III (compensation off against on)
+and the placements against their tolerances.
+"""
+
+
+def add_commands(sub: Any, db_path: Callable[[argparse.Namespace], Path]) -> None:
+    """Register `robline plot`; `db_path(args)` finds the database."""
+    p = sub.add_parser(
+        "plot",
+        help="figures of the calibration and of a run (PNG and SVG)",
+        description="Figures of a cell database's calibrations and of a run report, "
+        "written with matplotlib into a folder.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog=EPILOG,
+    )
+    p.add_argument("--db", help="the cell database (its calibration revisions)")
+    p.add_argument("--report", help="a `robline run --report` file (Table III, placements)")
+    p.add_argument("-o", "--output", required=True, help="the folder to write into")
+    p.set_defaults(run=lambda a: _plot(a, db_path))
+
+
+def _plot(args: argparse.Namespace, db_path: Callable[[argparse.Namespace], Path]) -> int:
+    from robline.cell.db import CellDatabase
+    from robline.plots.build import calibration_figures, read_report, report_figures
+
+    folder = Path(args.output)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise RoblineError(f"cannot write into {folder}: {exc.strerror or exc}") from exc
+    files: list[Path] = []
+    if args.db or not args.report:
+        with CellDatabase.open(db_path(args)) as db:
+            files += calibration_figures(db, folder)
+    if args.report:
+        files += report_figures(read_report(Path(args.report)), folder)
+    for f in files:
+        print(f"wrote {f}")
+    if not files:
+        print("robline plot: nothing to draw (no calibration revision, no report)")
+    return 0
+
+
+__all__ = ["add_commands"]
