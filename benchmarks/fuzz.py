@@ -11,6 +11,7 @@ is classed as
 - accepted: it loads;
 - refused: a `RoblineError` whose every line reads `file:line:col: message`;
 - refused, unlocated: a `RoblineError` with a line that does not;
+- refused, long: a line of it over `LONG` characters (a value quoted whole);
 - traceback: any other exception;
 - slow: over `SLOW_S` (a hang, an alias bomb), whatever the outcome.
 
@@ -41,6 +42,7 @@ sys.path.insert(0, str(ROOT / "tests" / "fuzz"))
 from robline_fuzz import FILES, LOCATED, load_one, mutate  # noqa: E402
 
 SLOW_S = 10.0  #: a run over this is a hang
+LONG = 400  #: a refusal's line longer than this quotes too much [characters]
 #: `robline check`'s closing line after its located problems
 SUMMARY = re.compile(r"^\S+: \d+ problem\(s\); nothing would move$")
 
@@ -57,6 +59,8 @@ def run_one(job: tuple[int, int]) -> tuple[str, str, str, float]:
         dt = time.perf_counter() - t0
     if outcome == "refused" and not all(LOCATED.match(line) for line in message.splitlines()):
         outcome = "refused, unlocated"
+    if outcome == "refused" and any(len(line) > LONG for line in message.splitlines()):
+        outcome = "refused, long"
     if dt > SLOW_S:
         outcome = "slow"
     return outcome, "+".join(kinds), message.splitlines()[0][:160] if message else "", dt
@@ -124,7 +128,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{args.inputs} inputs (seed {args.seed}), {time.perf_counter() - t0:.1f} s wall, "
           f"{args.jobs} worker(s); per input median {np.median(times) * 1e3:.1f} ms, "
           f"max {times.max():.2f} s")
-    classes = ["accepted", "refused", "refused, unlocated", "traceback", "slow"]
+    classes = ["accepted", "refused", "refused, unlocated", "refused, long", "traceback", "slow"]
     for c in classes:
         print(f"  {c:20s} {counts.get(c, 0):6d}")
     print("\nby mutation (an input may carry several):")

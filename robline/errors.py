@@ -63,17 +63,31 @@ def excerpt(value: object, limit: int = EXCERPT) -> str:
     return f"{text[: limit - 1]}... ({len(text)} characters)"
 
 
-#: a quoted value in a message: after a space or bracket, to a quote not followed by a letter
-_QUOTED = re.compile(r"(?<![\w])'([^'\n]{" + str(EXCERPT + 1) + r",})'(?![A-Za-z])")
+def path_excerpt(path: object, limit: int = EXCERPT) -> str:
+    """A path for a message, its end kept (the file's name) when it is long: '...tail'."""
+    text = str(path)
+    if len(text) <= limit:
+        return text
+    return f"...{text[-(limit - 3) :]} ({len(text)} characters)"
+
+
+#: a quoted value in a message ('...' or "...", as repr quotes): after a space or bracket, to
+#: a quote not followed by a letter
+_QUOTED = re.compile(
+    r"(?<![\w])(?:'([^'\n]{N,})'|\"([^\"\n]{N,})\")(?![A-Za-z])".replace("N", str(EXCERPT + 1))
+)
 
 
 def shortened(message: str) -> str:
     """`message` with every quoted value longer than `EXCERPT` cut (a name or value a user
     wrote, quoted by a check that did not cut it), and on one line."""
     text = " ".join(message.splitlines()) if "\n" in message else message
-    return _QUOTED.sub(
-        lambda m: f"'{m.group(1)[: EXCERPT - 3]}...' ({len(m.group(1))} characters)", text
-    )
+
+    def cut(m: re.Match[str]) -> str:
+        inner, q = (m.group(1), "'") if m.group(1) is not None else (m.group(2), '"')
+        return f"{q}{inner[: EXCERPT - 3]}...{q} ({len(inner)} characters)"
+
+    return _QUOTED.sub(cut, text)
 
 
 class RoblineError(Exception):
@@ -367,6 +381,7 @@ __all__ = [
     "CellFileError",
     "CollisionModelError",
     "ConfigurationError",
+    "ConflictError",
     "ControllerError",
     "DatabaseError",
     "DotAtBorderError",
@@ -392,4 +407,7 @@ __all__ = [
     "TrajectoryError",
     "UnitError",
     "UnreachableError",
+    "excerpt",
+    "path_excerpt",
+    "shortened",
 ]

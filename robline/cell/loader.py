@@ -42,7 +42,7 @@ from robline.cell.spec import (
 )
 from robline.cell.urdf import find_urdf, read_urdf_names
 from robline.cell.yamlio import MarkedMap, load_marked, load_marked_file
-from robline.errors import CellFileError, RobotModelError, SourceMark, excerpt
+from robline.errors import CellFileError, RobotModelError, SourceMark, excerpt, path_excerpt
 from robline.geometry import DEG
 
 POSE_KEYS = ("xyz", "rpy", "rotation")
@@ -307,7 +307,7 @@ class _CellParser:
                 loop = " -> ".join(str(p) for p in [*chain[chain.index(target) :], target])
                 raise CellFileError(f"virtual_cell: the files name each other: {loop}", mark)
             if not is_file(target):
-                raise CellFileError(f"virtual_cell: no cell file {target}", at)
+                raise CellFileError(f"virtual_cell: no cell file {path_excerpt(target)}", at)
             chain.append(target)
             doc = load_marked_file(target)  # CellFileError at that file if unreadable
             if not isinstance(doc, MarkedMap) or "virtual_cell" not in doc:
@@ -595,7 +595,8 @@ class _CellParser:
             full = resolved
             if not is_file(full):
                 raise CellFileError(
-                    f"mesh file not found: {path} (relative to {self.base_dir})", at
+                    f"mesh file not found: {path_excerpt(path)} (relative to {self.base_dir})",
+                    at,
                 )
             import trimesh  # noqa: PLC0415 - only cells with meshes pay for the import
 
@@ -704,6 +705,6 @@ def _output(f: Fields) -> int | str:
         return v
     raise CellFileError(
         f"output must be a digital output number from 0 to 4095 or a signal's name (letters, "
-        f"digits, _), found {v!r}",
+        f"digits, _), found {excerpt(v)}",
         f.mark("output"),
     )

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from robline.cell.paths import is_file
-from robline.errors import RobotModelError
+from robline.errors import RobotModelError, path_excerpt
 
 #: example-robot-data names robline knows -> URDF path inside its robots folder
 EXAMPLE_ROBOTS: dict[str, str] = {
@@ -53,7 +53,7 @@ def find_urdf(model: str | None, urdf: str | None, base_dir: str | Path = ".") -
         if not path.is_absolute():
             path = Path(base_dir) / path
         if not is_file(path):
-            raise RobotModelError(f"URDF file not found: {path}")
+            raise RobotModelError(f"URDF file not found: {path_excerpt(path)}")
         return path
     if model is None:
         raise RobotModelError("give the robot either `model` (example-robot-data) or `urdf`")

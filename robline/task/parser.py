@@ -45,7 +45,7 @@ from typing import Any
 from robline.cell.fields import plain, plain_problems, suggest, type_name
 from robline.cell.paths import confined, is_file
 from robline.cell.yamlio import MarkedList, MarkedMap, load_marked, read_text
-from robline.errors import CellFileError, SourceMark, TaskFileError, excerpt
+from robline.errors import CellFileError, SourceMark, TaskFileError, excerpt, path_excerpt
 from robline.task import values as v
 from robline.task.steps import (
     Calibrate,
@@ -254,7 +254,7 @@ class _TaskParser:
         if not is_file(path):
             self.p.add(
                 doc.value_marks[key],
-                f"{what} not found: {excerpt(text)} (looked for {path}; "
+                f"{what} not found: {excerpt(text)} (looked for {path_excerpt(path)}; "
                 "a relative path is taken from the task file's folder)",
             )
             return None

@@ -19,7 +19,13 @@ EXAMPLES = 300
 LIMIT_S = 2.0
 
 
-@settings(max_examples=EXAMPLES, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(
+    max_examples=EXAMPLES,
+    deadline=None,
+    derandomize=True,  # the same inputs on every run (CI); benchmarks/fuzz.py explores
+    database=None,
+    suppress_health_check=[HealthCheck.too_slow],
+)
 @given(seed=st.integers(0, 2**32 - 1), which=st.sampled_from(FILES))
 def test_a_mutated_file_loads_or_is_refused_at_a_position(seed: int, which: str) -> None:
     text, kinds = mutate((ROOT / which).read_text(), np.random.default_rng(seed))
