@@ -109,9 +109,10 @@ from robline.calibration.tcf.closed_form import camera_tcf, wrap  # noqa: E402
 from robline.calibration.tcf.focus import blur_measure, symmetry_centre  # noqa: E402
 from robline.calibration.tcf.lsq import fit_camera_tcf  # noqa: E402
 from robline.calibration.tcf.pose_fit import ReadingNoise, fit_camera_pose  # noqa: E402
+from robline.calibration.tcf.pose_stage import blobs  # noqa: E402
 from robline.calibration.tcf.z_result import FOCUS_GRID  # noqa: E402
 from robline.cell.loader import load_cell  # noqa: E402
-from robline.errors import CameraError, DotNotFoundError, MultipleDotsError, RoblineError  # noqa: E402
+from robline.errors import CameraError, DotNotFoundError, RoblineError  # noqa: E402
 from robline.geometry import DEG, MM, inv, pose, rot_x, rot_y, rot_z, trans  # noqa: E402
 from robline.robot.ik import IKSolver, make_solver  # noqa: E402
 from robline.robot.model import RobotModel, load_robot  # noqa: E402
@@ -384,14 +385,6 @@ def _render_at_depths(s: Setup, px: Sequence[tuple[float, float]], depth: Sequen
     return np.clip(np.rint(img), 0, 255).astype(np.uint8)
 
 
-def _blobs(img: np.ndarray) -> np.ndarray:
-    """Where the image's dots are, roughly (K, 2) [px]: the blobs `find_dot` reports."""
-    try:
-        return np.array([find_dot(img).xy_px])
-    except MultipleDotsError as exc:
-        return np.array(exc.centres_px, dtype=float)
-
-
 def run_robline_pose(s: Setup, T_e_v_true: np.ndarray, n: int, rng_robot: np.random.Generator,
                      rng_image: np.random.Generator, sensing: Sensing) -> dict[str, np.ndarray | None]:
     """robline's whole camera pose (`robline.calibration.tcf.pose_fit`) from N tilted views
@@ -410,16 +403,16 @@ def run_robline_pose(s: Setup, T_e_v_true: np.ndarray, n: int, rng_robot: np.ran
         img = _render_at_depths(s, true_px, [p[2] for p in p_v], rng_image)
         # each dot where the database and the reported pose put it (the plate untouched)
         nominal = inv(T @ s.T_e_v)
-        blobs = _blobs(img)
+        found = blobs(img)
         view, sharp = [], []
         for d, px in zip(dots_m, true_px):
             q = nominal @ np.append(d, 1.0)
             guess = np.array(s.model.vision_to_pixel(q[0], q[1]))
-            gap = np.linalg.norm(blobs - guess, axis=1)
+            gap = np.linalg.norm(found - guess, axis=1)
             try:  # the blob nearest where it should be, if near enough to be it
-                if gap.min() > WINDOW_PX:
+                if gap.size == 0 or gap.min() > WINDOW_PX:
                     raise DotNotFoundError("out of view")
-                dot = find_dot_near(img, tuple(blobs[int(np.argmin(gap))]), WINDOW_PX)
+                dot = find_dot_near(img, tuple(found[int(np.argmin(gap))]), WINDOW_PX)
             except CameraError:  # out of view, or cut by the image's edge: not read
                 view.append((math.nan, math.nan))
                 sharp.append(math.nan)

@@ -515,15 +515,9 @@ class CellDatabase:
                 if fid in rows:
                     raise DatabaseError(f"the model of region {rec.name!r} is given twice")
                 rows[fid] = text
-            if base is not None:
-                self._check_base(conn, base, [*poses, *rows])
-                if self._head(conn) > base:
-                    log.info(
-                        "rebased over revisions %d-%d (other frames)", base + 1, self._head(conn)
-                    )
-                    data_json = ds.to_json(
-                        {**dict(data or {}), "base": base}, "the revision's data"
-                    )
+            if base is not None and (head := self._check_base(conn, base, [*poses, *rows])) > base:
+                log.info("rebased over revisions %d-%d (other frames)", base + 1, head)
+                data_json = ds.to_json({**dict(data or {}), "base": base}, "the revision's data")
             rev = self._insert_revision(conn, source, reason, data_json, poses, rows)
         log.info(
             "revision %d (%s): %d frame(s), %d region model(s): %s",
@@ -535,14 +529,14 @@ class CellDatabase:
         )
         return rev
 
-    def _check_base(self, conn: sqlite3.Connection, base: int, fids: list[int]) -> None:
-        """ConflictError if a revision after `base` changed one of the frames `fids` (its
-        pose, or its model for a region)."""
+    def _check_base(self, conn: sqlite3.Connection, base: int, fids: list[int]) -> int:
+        """The head; ConflictError if a revision after `base` changed one of the frames
+        `fids` (its pose, or its model for a region)."""
         head = self._head(conn)
         if not 1 <= base <= head:
             raise RevisionNotFoundError(base, head)
         if base == head or not fids:
-            return
+            return head
         marks = ", ".join("?" * len(fids))
         rows = conn.execute(
             "SELECT r.id, r.source, r.reason, f.name FROM revisions r JOIN ("
@@ -562,6 +556,7 @@ class CellDatabase:
                 base,
                 changed,
             )
+        return head
 
     def set_frame(self, name: str, T: np.ndarray, reason: str, base: int | None = None) -> int:
         """Set one frame's pose T_parent_frame [m] by hand (source 'manual'): the new revision.

@@ -176,14 +176,10 @@ def _calibrate(args: argparse.Namespace) -> int:
             if start is not None:
                 go_to_start(robot, cell, q0, check, f"the start ({start})")
             base = db.head()  # what the stage reads: its correction is checked against it
-            bars = move_bars(args.stage)
-            try:
+            with move_bars(args.stage) as bars:
                 correction = stage.run(
                     options, StageContext(db, robot, cell, cell.joints(), check, bars)
                 )
-            finally:
-                if bars is not None:
-                    bars.close()
         except CalibrationError as exc:
             print(f"robline: {exc}", file=sys.stderr)
             return 1

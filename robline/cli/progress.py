@@ -5,6 +5,8 @@ the stage's own result lines say what it did."""
 from __future__ import annotations
 
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import Any
 
 from robline.calibration.base import Progress
@@ -44,9 +46,16 @@ class MoveBars:
             self._bar = None
 
 
-def move_bars(label: str) -> MoveBars | None:
-    """A `MoveBars` when standard error is a terminal, else None (`Progress` or nothing)."""
-    return MoveBars(label) if sys.stderr.isatty() else None
+@contextmanager
+def move_bars(label: str) -> Iterator[MoveBars | None]:
+    """A `MoveBars` while the block runs, when standard error is a terminal (else None: a
+    `Progress` or nothing); its bar is taken off at the end, however the block ends."""
+    bars = MoveBars(label) if sys.stderr.isatty() else None
+    try:
+        yield bars
+    finally:
+        if bars is not None:
+            bars.close()
 
 
 __all__ = ["MoveBars", "Progress", "move_bars"]

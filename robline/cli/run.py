@@ -361,13 +361,8 @@ def _run(args: argparse.Namespace) -> int:
             f"robline run {args.task}: cell {db.spec().name} from {note}; virtual cell seed "
             f"{cell.seed} ({shown_path(sim.virtual_cell)})"
         )
-        with _signals(job, cell):
-            bars = move_bars("calibrating")
-            try:
-                result = job.run(cell, progress=lambda msg: print(msg, flush=True), moves=bars)
-            finally:
-                if bars is not None:
-                    bars.close()
+        with _signals(job, cell), move_bars("calibrating") as bars:
+            result = job.run(cell, progress=lambda msg: print(msg, flush=True), moves=bars)
         placements = placement_report(cell)
         errors = robot_errors(cell, job.robot, db.snapshot()) if result.plan.ok else []
         report = _report(script, result, placements, errors, args)

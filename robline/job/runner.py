@@ -147,7 +147,6 @@ class Job:
         self.world: CollisionWorld | None = None
         self.profile: dict[str, float] = defaultdict(float)
         self._stop_reason: str | None = None
-        self._moves: StageProgress | None = None  # told of each calibration move (run)
 
     # -- planning ---------------------------------------------------------------------------
     def _fresh_world(self) -> CollisionWorld | None:
@@ -310,7 +309,6 @@ class Job:
         error. `progress` is told each step's label, `moves` each move of a calibration
         stage (`StageContext.progress`)."""
         say = progress or (lambda _msg: None)
-        self._moves = moves
         self._stop_reason = None
         q0 = controller.joints()
         plan = self.plan(q0)
@@ -357,7 +355,7 @@ class Job:
                 elif t.item.kind == "calibrate":
                     recorder.step.tool = None
                 try:
-                    stopped = self._execute(controller, t, run, world)
+                    stopped = self._execute(controller, t, run, world, moves)
                 except CalibrationError as exc:
                     runs.append(run)
                     if self._stop_reason:  # a stop request cut the stage's own moves short
@@ -393,6 +391,7 @@ class Job:
         t: Timed,
         run: StepRun,
         world: CollisionWorld | None = None,
+        moves: StageProgress | None = None,
     ) -> bool:
         """Run one item; True if the job was stopped during it."""
         item = t.item
@@ -421,7 +420,7 @@ class Job:
                         controller,
                         controller.joints(),
                         self._path_checker(world),
-                        self._moves,
+                        moves,
                     ),
                 )
             except CalibrationError:

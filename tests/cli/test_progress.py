@@ -25,7 +25,8 @@ def test_a_stage_tells_of_each_move(tmp_path) -> None:
 def test_the_bar_counts_moves_on_a_terminal_and_nothing_elsewhere(monkeypatch) -> None:
     err = io.StringIO()
     monkeypatch.setattr(sys, "stderr", err)
-    assert move_bars("tcf_z") is None  # not a terminal: nothing extra (a log, CI)
+    with move_bars("tcf_z") as none:
+        assert none is None  # not a terminal: nothing extra (a log, CI)
     bars = MoveBars("tcf_z")
     for k in (1, 2, 3):
         bars(k, 4, f"configuration {k}")

@@ -122,6 +122,11 @@ class PoseSetup:
     views: list[PoseView]
     q_retract: np.ndarray
 
+    @property
+    def dots_m(self) -> np.ndarray:
+        """The pattern's dots in m where the plan has them (M, 3) [m]."""
+        return pattern_points(self.T_m_pattern, self.P)
+
 
 def pattern_dots(context: StageContext, pattern: str) -> tuple[list[str], np.ndarray]:
     """The pattern's dots (the `feature` frames whose parent is `pattern`, in name order)
@@ -141,6 +146,12 @@ def pattern_dots(context: StageContext, pattern: str) -> tuple[list[str], np.nda
     T_p_m = se3.inv(context.robot.T_m_frame(pattern))
     P = np.array([(T_p_m @ context.robot.T_m_frame(n))[:3, 3] for n in names])
     return names, P
+
+
+def pattern_points(T_m_pattern: np.ndarray, P: np.ndarray) -> np.ndarray:
+    """The dots `P` (M, 3) of a pattern at `T_m_pattern`, in m (M, 3) [m]."""
+    out: np.ndarray = P @ T_m_pattern[:3, :3].T + T_m_pattern[:3, 3]
+    return out
 
 
 def predict(T_m_e: np.ndarray, T_e_v: np.ndarray, dots_m: np.ndarray) -> np.ndarray:
@@ -199,7 +210,7 @@ def plan_pose(
     T_m_p = robot.T_m_frame(pattern).copy()
     if centre_shift is not None:
         T_m_p[:3, 3] += centre_shift
-    dots_m = P @ T_m_p[:3, :3].T + T_m_p[:3, 3]
+    dots_m = pattern_points(T_m_p, P)
     T_c = tcf_on_target(se3.pose(T_m_p[:3, :3], dots_m.mean(axis=0)))  # straight down
     half = np.array(model.field_of_view) / 2 - MARGIN
 
@@ -273,4 +284,12 @@ def plan_pose(
     )
 
 
-__all__ = ["OPTIONS", "PoseSetup", "PoseView", "pattern_dots", "plan_pose", "predict"]
+__all__ = [
+    "OPTIONS",
+    "PoseSetup",
+    "PoseView",
+    "pattern_dots",
+    "pattern_points",
+    "plan_pose",
+    "predict",
+]

@@ -23,7 +23,7 @@ from robline.calibration.gates import check_gates
 from robline.calibration.results import StageResult
 from robline.calibration.tcf.focus import symmetry_centre
 from robline.calibration.tcf.pose_fit import ReadingNoise, fit_camera_pose
-from robline.calibration.tcf.pose_plan import PoseSetup
+from robline.calibration.tcf.pose_plan import PoseSetup, pattern_points
 from robline.calibration.tcf.z_result import FOCUS_GRID
 from robline.errors import CalibrationError
 from robline.geometry import se3
@@ -105,7 +105,7 @@ def pose_correction(
     noise = ReadingNoise(sp, CENTROID_PX * setup.model.pixel_size, sp / ARM)
     T_flange = [r.T_m_e for r in readings]
     fit = fit_camera_pose(T_flange, seen, setup.T_e_v, setup.T_m_pattern, setup.P, noise)
-    dots_m = setup.P @ fit.T_m_pattern[:3, :3].T + fit.T_m_pattern[:3, 3]
+    dots_m = pattern_points(fit.T_m_pattern, setup.P)
     depth, blur = [], []
     for r in readings:
         T_v_m = se3.inv(r.T_m_e @ fit.T_e_v)

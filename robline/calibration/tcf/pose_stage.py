@@ -84,10 +84,9 @@ def match_dots(found: np.ndarray, predicted: np.ndarray, tol: float) -> list[int
 
 def read_view(
     image: np.ndarray, model: CameraModel, predicted_v: np.ndarray
-) -> tuple[list[int], list[list[float]], list[float], np.ndarray]:
-    """The dots one image reads: their indices, readings (X, Y) in v [m], blur measures
-    [px²], and the robot's error there (the mean shift of the readings from the
-    predictions, in v [m])."""
+) -> tuple[list[int], list[list[float]], list[float]]:
+    """The dots one image reads: their indices, readings (X, Y) in v [m] and blur measures
+    [px²]."""
     px = np.array([model.vision_to_pixel(x, y) for x, y in predicted_v])
     found = blobs(image)
     match = match_dots(found, px, MATCH_RADIUS / model.pixel_size)
@@ -109,8 +108,7 @@ def read_view(
         blur.append(sharp)
     if not read:
         raise CalibrationError(f"{STAGE} (pose): no dot of the pattern read in the image")
-    shift = np.mean(np.asarray(v) - predicted_v[read], axis=0)
-    return read, v, blur, shift
+    return read, v, blur
 
 
 def _chain(setup: PoseSetup, start: str = "approach") -> list[tuple[np.ndarray, str]]:
@@ -153,7 +151,7 @@ def run_pose(options: Mapping[str, Any], context: StageContext) -> Correction:
         q = ctrl.joints()
         T = robot.robot.fk(q)
         try:
-            read, v, blur, _ = read_view(image, setup.model, predict(T, setup.T_e_v, dots(setup)))
+            read, v, blur = read_view(image, setup.model, predict(T, setup.T_e_v, setup.dots_m))
         except CalibrationError as exc:
             raise CalibrationError(f"{exc} (at {what}); nothing was changed") from exc
         return PoseReading(q, T, read, v, blur)
@@ -163,7 +161,7 @@ def run_pose(options: Mapping[str, Any], context: StageContext) -> Correction:
     first = look("the look straight down")
     # where the robot sees the pattern: the views planned around it
     shift_v = np.mean(
-        np.asarray(first.v) - predict(first.T_m_e, setup.T_e_v, dots(setup))[first.read], axis=0
+        np.asarray(first.v) - predict(first.T_m_e, setup.T_e_v, setup.dots_m)[first.read], axis=0
     )
     R_m_v = (first.T_m_e @ setup.T_e_v)[:3, :3]
     at = StageContext(context.db, robot, ctrl, first.q, context.check_path)
@@ -202,12 +200,6 @@ def run_pose(options: Mapping[str, Any], context: StageContext) -> Correction:
         mover.motion_time,
         time.perf_counter() - t_start - capture[0],
     )
-
-
-def dots(setup: PoseSetup) -> np.ndarray:
-    """The pattern's dots in m where the plan has them (M, 3) [m]."""
-    out: np.ndarray = setup.P @ setup.T_m_pattern[:3, :3].T + setup.T_m_pattern[:3, 3]
-    return out
 
 
 __all__ = ["blobs", "check_pose", "match_dots", "read_view", "run_pose"]
