@@ -411,6 +411,28 @@ def _run(args: argparse.Namespace) -> int:
     return 0 if result.ok and met else 1
 
 
+def run_recorded(
+    task: str,
+    db: str | None,
+    report: str,
+    trajectory: str,
+    seed: int | None = None,
+    sim: str | None = None,
+) -> int:
+    """`robline run TASK --db DB --report R --trajectory T` (the same checks, output and
+    exit status), for the commands that show a run (`robline view --run`)."""
+    args = argparse.Namespace(
+        task=task,
+        db=db,
+        seed=seed,
+        sim=sim,
+        report=report,
+        trajectory=trajectory,
+        period=SAMPLE_DT * 1e3,
+    )
+    return _run(args)
+
+
 def _write(path: str, text: str) -> None:
     """Write `path` atomically (a temporary file renamed into place)."""
     target = Path(path)
