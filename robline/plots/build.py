@@ -14,6 +14,7 @@ from robline.calibration.tcf.tablet_result import TabletTcfResult
 from robline.cell.db import CellDatabase
 from robline.errors import RoblineError
 from robline.plots.figures import map_figure, placements_figure, table3_figure, tcf_figure, write
+from robline.plots.montecarlo import twin_errors_figure, twin_parts, twin_yield_figure
 
 
 def calibration_figures(db: CellDatabase, folder: Path) -> list[Path]:
@@ -50,6 +51,16 @@ def report_figures(report: Mapping[str, Any], folder: Path) -> list[Path]:
     return out
 
 
+def twin_figures(records: list[dict[str, Any]], folder: Path) -> list[Path]:
+    """A Monte Carlo's figures (`robline.plots.montecarlo`): `twin_errors`, `twin_yield`."""
+    by_way = twin_parts(records)
+    n = len({r["seed"] for r in records})
+    what = f"{n} virtual cells, ways {', '.join(by_way)}"
+    out = write(twin_errors_figure(by_way, f"placement errors over {what}"), folder, "twin_errors")
+    out += write(twin_yield_figure(records, by_way, f"yields over {what}"), folder, "twin_yield")
+    return out
+
+
 def read_report(path: Path) -> dict[str, Any]:
     """A run report (JSON); RoblineError if it is not one."""
     try:
@@ -61,4 +72,4 @@ def read_report(path: Path) -> dict[str, Any]:
     return data
 
 
-__all__ = ["calibration_figures", "read_report", "report_figures"]
+__all__ = ["calibration_figures", "read_report", "report_figures", "twin_figures"]

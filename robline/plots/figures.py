@@ -26,33 +26,48 @@ TO_MM, TO_DEG = 1e3, 180.0 / math.pi  #: SI -> mm, rad -> deg
 FORMATS = ("png", "svg")
 
 
+def _ellipse(centre: Sequence[float], cov: np.ndarray, k: float, **style: Any) -> Ellipse:
+    """The k-sigma ellipse of a 2 x 2 covariance about `centre` (its principal axes)."""
+    w, v = np.linalg.eigh(np.asarray(cov, dtype=float))
+    w = np.clip(w, 0.0, None)
+    angle = math.degrees(math.atan2(v[1, 1], v[0, 1]))  # the major axis (larger eigenvalue)
+    return Ellipse(
+        (float(centre[0]), float(centre[1])),
+        2 * k * math.sqrt(w[1]),
+        2 * k * math.sqrt(w[0]),
+        angle=angle,
+        **style,
+    )
+
+
 def tcf_figure(r: CameraTcfResult | TabletTcfResult, title: str) -> Figure:
     """The TCF stage's repeats (the paper's Table I for the camera, II for the tablet): each
-    repeat's closed-form x, y about their mean with the fit's 1 and 2 sigma ellipses, the
-    deviations' histogram, and (camera) theta's."""
+    repeat's closed-form x, y about their mean with the fit's 1 and 2 sigma ellipses (the
+    fit's full x, y covariance where the record keeps it, else its standard uncertainties),
+    the deviations' histogram, (camera) theta's, and the fit's residual at each
+    configuration where the record keeps them."""
     s = np.asarray(r.closed_form.samples, dtype=float)
     angle = isinstance(r, CameraTcfResult)
-    fig, axes = plt.subplots(1, 3 if angle else 2, figsize=(12 if angle else 8.5, 3.8))
-    d = (s[:, :2] - s[:, :2].mean(axis=0)) * TO_MM * 1e3  # [um]
+    cov = getattr(r.lsq, "covariance", None)
+    residuals = getattr(r.lsq, "residuals", None)
+    n = 2 + int(angle) + int(bool(residuals))
+    fig, axes = plt.subplots(1, n, figsize=(4.2 * n, 3.8))
+    um = TO_MM * 1e3
+    d = (s[:, :2] - s[:, :2].mean(axis=0)) * um  # [um]
     ax = axes[0]
     ax.scatter(d[:, 0], d[:, 1], s=18, label="repeats (closed form)")
-    sx, sy = (v * TO_MM * 1e3 for v in r.lsq.std[:2])
-    fit = np.array([r.lsq.x, r.lsq.y]) - s[:, :2].mean(axis=0)
-    cx, cy = fit * TO_MM * 1e3
+    if cov is not None:
+        C = np.asarray(cov, dtype=float)[:2, :2] * um**2
+    else:
+        C = np.diag(np.square(np.asarray(r.lsq.std[:2], dtype=float) * um))
+    fit = (np.array([r.lsq.x, r.lsq.y]) - s[:, :2].mean(axis=0)) * um
+    what = "covariance" if cov is not None else "std"
     for k, style in ((1, "-"), (2, "--")):
-        ax.add_patch(
-            Ellipse(
-                (cx, cy),
-                2 * k * sx,
-                2 * k * sy,
-                fill=False,
-                ls=style,
-                lw=1,
-                color="C3",
-                label=f"fit, {k} sigma",
-            )
+        e = _ellipse(
+            fit, C, k, fill=False, ls=style, lw=1, color="C3", label=f"fit, {k} sigma ({what})"
         )
-    ax.plot([cx], [cy], "x", color="C3")
+        ax.add_patch(e)
+    ax.plot([fit[0]], [fit[1]], "x", color="C3")
     ax.set(xlabel="x - mean [um]", ylabel="y - mean [um]", title="x, y of each repeat")
     ax.set_aspect("equal", adjustable="datalim")
     ax.legend(fontsize=7)
@@ -64,6 +79,20 @@ def tcf_figure(r: CameraTcfResult | TabletTcfResult, title: str) -> Figure:
         th = (s[:, 2] - s[:, 2].mean()) * TO_DEG
         axes[2].hist(th, bins=max(3, len(th) // 2), color="C2")
         axes[2].set(xlabel="theta - mean [deg]", ylabel="repeats", title="theta")
+    if residuals:
+        res = np.asarray(residuals, dtype=float) * um
+        ax = axes[-1]
+        cfg = np.arange(1, len(res) + 1)
+        ax.plot(cfg, res[:, 0], ".", label="u")
+        ax.plot(cfg, res[:, 1], ".", label="v")
+        ax.axhline(0.0, color="k", lw=0.6)
+        rms = r.lsq.residual_rms * um
+        ax.set(
+            xlabel="configuration",
+            ylabel="reading - fit [um]",
+            title=f"the fit's residuals ({rms:.2f} um RMS)",
+        )
+        ax.legend(fontsize=7)
     fig.suptitle(title)
     fig.tight_layout()
     return fig

@@ -14,6 +14,7 @@ from robline.calibration.base import apply_correction
 from robline.calibration.registry import get_stage
 from robline.cli import main
 from robline.plots.build import report_figures
+from robline.plots.montecarlo import twin_parts
 
 #: a figure is not blank: its pixels' grey levels spread by at least this much
 MIN_GREY_STD = 10.0
@@ -62,7 +63,9 @@ def test_plot_draws_a_calibration_revision(tmp_path, capsys) -> None:
     out = tmp_path / "figs"
     assert main(["plot", "--db", str(tmp_path / "cell3.db"), "-o", str(out)]) == 0
     png, svg = out / f"rev{rev}_camera_tcf_camera.png", out / f"rev{rev}_camera_tcf_camera.svg"
-    assert drawn(png) and axes_of(svg) == 3  # x, y with the ellipses; their histogram; theta
+    # x, y with the covariance ellipses; their histogram; theta; the fit's residuals
+    assert drawn(png) and axes_of(svg) == 4
+    assert "covariance" in svg.read_text() and "residuals" in svg.read_text()
     assert f"wrote {png}" in capsys.readouterr().out
 
 
@@ -83,4 +86,54 @@ def test_a_report_that_is_not_one_is_refused(tmp_path, capsys) -> None:
     bad.write_text(json.dumps({"a": 1}))
     assert main(["plot", "--report", str(bad), "-o", str(tmp_path / "f")]) == 2
     assert "not a report of `robline run --report`" in capsys.readouterr().err
+    assert not list((tmp_path / "f").glob("*.png"))
+
+
+def _mc_records() -> list[dict]:
+    """Three seeds of two ways: 'on' misses block2 once, 'off' misses it always and never
+    places part a on seed 2."""
+    out = []
+    for way in ("off", "on"):
+        for seed in range(3):
+            parts = []
+            for k, part in enumerate(("a", "b")):
+                err = 0.00002 * (k + 1) * (seed + 1) * (40 if way == "off" else 1)
+                placed = not (way == "off" and seed == 2 and part == "a")
+                parts.append(
+                    {
+                        "part": part,
+                        "hole": f"hole_{part}",
+                        "placed": placed,
+                        "met": placed and err <= 0.0001,
+                        "position_error": err,
+                        "angle_error": 0.0,
+                        "tolerance": 0.0001,
+                    }
+                )
+            out.append({"way": way, "seed": seed, "status": "ok", "parts": parts})
+    return out
+
+
+def test_a_monte_carlo_gives_its_error_distributions_and_yields(tmp_path, capsys) -> None:
+    records = _mc_records()
+    by_way = twin_parts(records)
+    assert [(p.part, p.runs, p.met, len(p.errors)) for p in by_way["on"]] == [
+        ("a", 3, 3, 3),
+        ("b", 3, 2, 3),  # 0.12 mm on seed 2 is over the 0.1 mm tolerance
+    ]
+    assert [(p.met, len(p.errors)) for p in by_way["off"]] == [(0, 2), (0, 3)]
+    mc = tmp_path / "mc.json"
+    mc.write_text(json.dumps(records))
+    out = tmp_path / "figs"
+    assert main(["plot", "--twin", str(mc), "-o", str(out)]) == 0
+    assert drawn(out / "twin_errors.png") and axes_of(out / "twin_errors.svg") == 2  # a part each
+    assert drawn(out / "twin_yield.png") and axes_of(out / "twin_yield.svg") == 2
+    assert "66.7 % within" in (out / "twin_errors.svg").read_text()  # b under 'on'
+
+
+def test_records_that_are_not_a_monte_carlos_are_refused(tmp_path, capsys) -> None:
+    bad = tmp_path / "mc.json"
+    bad.write_text(json.dumps([{"way": "on"}]))
+    assert main(["plot", "--twin", str(bad), "-o", str(tmp_path / "f")]) == 2
+    assert "not a Monte Carlo's run records" in capsys.readouterr().err
     assert not list((tmp_path / "f").glob("*.png"))

@@ -85,7 +85,9 @@ class ClosedFormStats:
 class CameraFit:
     """The least-squares fit over every configuration (`lsq.fit_camera_tcf`): x, y [m],
     theta [rad], their standard uncertainties, the RMS residual [m], the configurations,
-    the iterations, and the dot it locates in m [m]."""
+    the iterations, the dot it locates in m [m], the covariance of (x, y, theta) [m², m rad,
+    rad²] and each configuration's residual (u, v) in the image [m] (None: a record from
+    before they were kept)."""
 
     x: float
     y: float
@@ -95,6 +97,8 @@ class CameraFit:
     n: int
     iterations: int
     dot_m: list[float]
+    covariance: list[list[float]] | None = None
+    residuals: list[list[float]] | None = None
 
 
 @dataclass(frozen=True)
@@ -208,6 +212,8 @@ def camera_correction(
             n=fit.n_configurations,
             iterations=fit.iterations,
             dot_m=[float(v) for v in fit.dot_m],
+            covariance=np.asarray(fit.covariance)[:3, :3].tolist(),
+            residuals=np.asarray(fit.residuals).tolist(),
         ),
         readings=list(readings),
         settings=CameraSettings(

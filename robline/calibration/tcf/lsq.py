@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
@@ -40,7 +40,8 @@ class CameraTcfFit:
     """Camera TCF `T_e_v` = trans(x, y, z) Rz(theta) [Rx(pi)] fitted over all configurations:
     x, y [m], theta [rad]; `dot_m` the dot in m [m] (its component along the joint axis
     fixed by z); `residual_rms` [m] per reading component; `covariance` of (x, y, theta,
-    dot c1, dot c2) [m², rad²]; `std_*` standard uncertainties [m], [rad]."""
+    dot c1, dot c2) [m², rad²]; `std_*` standard uncertainties [m], [rad]; `residuals` (N, 2)
+    each configuration's reading minus the fit's [m]."""
 
     x: float
     y: float
@@ -55,6 +56,7 @@ class CameraTcfFit:
     iterations: int
     z: float = 0.0
     z_sign: int = 1
+    residuals: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
 
     @property
     def dot_xy_in_m(self) -> tuple[float, float]:
@@ -70,7 +72,8 @@ class CameraTcfFit:
 class ToolTcfFit:
     """Axisymmetric tool TCF `T_e_tcf` = trans(x, y, z) fitted over all configurations [m];
     `T_m_D` the tablet's fitted pose (its origin's height along the joint axis set to the
-    stylus plane); `covariance` of (x, y, tablet psi, tablet t1, t2) [m², rad²]."""
+    stylus plane); `covariance` of (x, y, tablet psi, tablet t1, t2) [m², rad²]; `residuals`
+    (N, 2) each reading minus the fit's [m]."""
 
     x: float
     y: float
@@ -82,6 +85,7 @@ class ToolTcfFit:
     n_configurations: int
     iterations: int
     z: float = 0.0
+    residuals: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
 
     def pose(self) -> np.ndarray:
         """`T_e_tcf` as a 4x4 pose [m]."""
@@ -149,8 +153,9 @@ def _gauss_newton(
     model: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
     meas: np.ndarray,
     names: Sequence[str],
-) -> tuple[np.ndarray, np.ndarray, float, int]:
-    """Minimise |meas - model(beta)|²; the solution, covariance, RMS residual, iterations."""
+) -> tuple[np.ndarray, np.ndarray, float, int, np.ndarray]:
+    """Minimise |meas - model(beta)|²; the solution, covariance, RMS residual, iterations
+    and the residuals meas - model(solution)."""
     pred, J = model(beta)
     check_rank(J, names)
     it = 0
@@ -164,7 +169,7 @@ def _gauss_newton(
     ssr = float(r @ r)
     dof = max(r.size - beta.size, 1)
     cov = ssr / dof * np.linalg.inv(J.T @ J)
-    return beta, cov, math.sqrt(ssr / r.size), it
+    return beta, cov, math.sqrt(ssr / r.size), it, r
 
 
 def _linear_init(M: np.ndarray, rhs: np.ndarray, names: Sequence[str]) -> np.ndarray:
@@ -256,7 +261,7 @@ def fit_camera_tcf(
         J[:, :, 3:5] = np.einsum("ab,nbc->nac", A, RtB)
         return pred.ravel(), J.reshape(2 * N, 5)
 
-    beta, cov, rms, it = _gauss_newton(
+    beta, cov, rms, it, res = _gauss_newton(
         beta0, model, v.ravel(), ("x", "y", "theta", "dot c1", "dot c2")
     )
     dot = h * n + B @ beta[3:5]
@@ -275,6 +280,7 @@ def fit_camera_tcf(
         it,
         float(z),
         z_sign,
+        res.reshape(N, 2),
     )
 
 
@@ -319,7 +325,7 @@ def fit_tool_tcf(
         J[:, :, 3:5] = -A
         return pred.ravel(), J.reshape(2 * N, 5)
 
-    beta, cov, rms, it = _gauss_newton(
+    beta, cov, rms, it, res = _gauss_newton(
         beta0, model, r.ravel(), ("x", "y", "tablet psi", "tablet t1", "tablet t2")
     )
     axes = B @ rot2(beta[2])
@@ -328,5 +334,15 @@ def fit_tool_tcf(
     T_m_D = se3.pose(np.column_stack([xD, yD, np.cross(xD, yD)]), B @ beta[3:5] + height * n)
     sd = np.sqrt(np.diag(cov))
     return ToolTcfFit(
-        float(beta[0]), float(beta[1]), T_m_D, rms, cov, float(sd[0]), float(sd[1]), N, it, float(z)
+        float(beta[0]),
+        float(beta[1]),
+        T_m_D,
+        rms,
+        cov,
+        float(sd[0]),
+        float(sd[1]),
+        N,
+        it,
+        float(z),
+        res.reshape(N, 2),
     )

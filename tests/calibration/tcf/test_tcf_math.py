@@ -277,6 +277,9 @@ def test_camera_fit_against_mean_of_ten_closed_forms():
         cf_err.append(cf.mean(axis=0) - truth)
         fit = fit_camera_tcf(poses, dots, 0.25)
         assert fit.n_configurations == 30
+        # the residuals kept are the ones the RMS is of
+        assert fit.residuals.shape == (30, 2)
+        assert math.sqrt(np.mean(fit.residuals**2)) == pytest.approx(fit.residual_rms)
         same_err.append(np.array([fit.x, fit.y, fit.theta]) - truth)
         same_std.append([fit.std_x, fit.std_y, fit.std_theta])
         for n, acc in ((24, err24), (48, err48)):
