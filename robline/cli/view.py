@@ -23,7 +23,8 @@ bands, picks (green), places (blue) and touches (red) as marks, held parts movin
 tool. Layers: the robot and cell; frames (the --frames ones, or every frame); what
 calibration changed, each nominal frame (grey) beside its corrected one with the offset
 magnified (--magnify); each local map's error as the camera saw it at each feature
-(orange) and the map's own at the same looks (blue), magnified alike; and with a report,
+(orange), the map's own at the same looks (blue) and its field over the board (purple),
+magnified (--magnify-map); and with a report,
 each part's placement error against its hole's tolerance circle (x100).
 
 Exit status: 0, or with --run the run's own (1: a tolerance missed; the page is written).
@@ -63,7 +64,14 @@ def add_commands(sub: Any, db_path: Callable[[argparse.Namespace], Path]) -> Non
         "--magnify",
         type=float,
         default=20.0,
-        help="how much calibration's offsets and the map's errors are magnified (default 20)",
+        help="how much calibration's offsets are magnified (default 20)",
+    )
+    p.add_argument(
+        "--magnify-map",
+        type=float,
+        metavar="K",
+        help="how much the local maps' errors are magnified (default: the longest arrow "
+        "most of the field's spacing, a factor of 1, 2 or 5 x 10^n)",
     )
     p.add_argument(
         "--fps",
@@ -86,6 +94,10 @@ def _view(args: argparse.Namespace, db_path: Callable[[argparse.Namespace], Path
 
     if not (math.isfinite(args.magnify) and 1.0 <= args.magnify <= 10_000.0):
         raise RoblineError(f"--magnify is a factor in [1, 10000], found {args.magnify}")
+    if args.magnify_map is not None and not (
+        math.isfinite(args.magnify_map) and 1.0 <= args.magnify_map <= 10_000.0
+    ):
+        raise RoblineError(f"--magnify-map is a factor in [1, 10000], found {args.magnify_map}")
     if not (math.isfinite(args.fps) and 1.0 <= args.fps <= 200.0):
         raise RoblineError(f"--fps is in [1, 200] frames a second, found {args.fps}")
     out = Path(args.output)
@@ -109,7 +121,7 @@ def _view(args: argparse.Namespace, db_path: Callable[[argparse.Namespace], Path
     report = read_report(Path(report_path)) if report_path else None
     trajectory = read_trajectory(trajectory_path) if trajectory_path else None
     with CellDatabase.open(db_path(args)) as db:
-        scene = build_scene(db, args.revision, args.magnify)
+        scene = build_scene(db, args.revision, args.magnify, map_magnify=args.magnify_map)
         if report is not None:
             scene.placements = placements_of(report, db.snapshot(scene.revision))
     motion = motion_of(scene, trajectory, 1.0 / args.fps) if trajectory else None

@@ -66,6 +66,7 @@ def scene_data(scene: Scene, motion: Motion | None, shown: list[str]) -> dict[st
         "robot": scene.robot.name,
         "revision": scene.revision,
         "magnify": scene.magnify,
+        "map_magnify": scene.map_magnify,
         "placement_magnify": scene.placement_magnify,
         "visuals": [
             {

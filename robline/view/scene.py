@@ -8,13 +8,12 @@ What calibration changed is drawn against the cell's first revision (the cell fi
 was loaded, `NOMINAL_REVISION`): every frame whose own pose in its parent differs
 (`Correction`), the nominal pose beside the corrected one with the offset between them
 magnified (`magnify`, the screw motion from one to the other scaled: T_nominal
-exp(k log(T_nominal^-1 T_corrected))). A local map's looks (`Arrow`): the robot's error
-as the camera saw it at each feature (the mean miss of its in-focus looks, the paper's
-delta of eq. 1) and the map's own delta at the same looks, scaled by `magnify`.
+exp(k log(T_nominal^-1 T_corrected))). The local maps' arrows: `robline.view.maps`.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -22,17 +21,14 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from robline.calibration.local_map.result import LocalMapResult
-from robline.calibration.registry import result_of
 from robline.cell.db import CellDatabase
 from robline.cell.snapshot import Snapshot
 from robline.cell.spec import BASE, FLANGE, WORLD, CellSpec
-from robline.compensation.correct import predict
 from robline.errors import RoblineError
-from robline.robot.error_jacobian import ErrorJacobian
 from robline.robot.model import RobotModel, load_robot, urdf_path
 from robline.robot.shapes import cell_bodies
 from robline.view.drawables import Shape, Visual, from_coal, robot_visuals
+from robline.view.maps import Arrow, auto_magnify, map_arrows
 
 __all__ = [
     "NOMINAL_REVISION",
@@ -85,18 +81,6 @@ class Correction:
 
 
 @dataclass(frozen=True)
-class Arrow:
-    """A vector drawn from `start` (world [m]): `vector` [m] as drawn (magnified), `value`
-    its true length [m], `kind` what it is (seen, map), `label` what a hover shows."""
-
-    start: np.ndarray
-    vector: np.ndarray
-    value: float
-    kind: str
-    label: str
-
-
-@dataclass(frozen=True)
 class Placement:
     """A part against its hole, from a run report: the hole's pose (world, as the database
     holds it) [m], the error in the hole's axes [m], the tolerance [m] (None: none)."""
@@ -130,6 +114,7 @@ class Scene:
     T_joint_e: np.ndarray  #: the flange e in the joint that carries it [m]
     tcf: dict[str, np.ndarray]  #: each tool's TCF in e [m]
     magnify: float
+    map_magnify: float = 1.0  #: how much the local maps' arrows are drawn magnified
     placements: list[Placement] = field(default_factory=list)
     placement_magnify: float = 100.0
 
@@ -204,58 +189,6 @@ def _corrections(
     return out
 
 
-def _map_arrows(db: CellDatabase, robot: RobotModel, snap: Snapshot, k: float) -> list[Arrow]:
-    """Each local map's looks: the mean miss seen in focus at each feature and the map's
-    delta at the same looks (module docstring); features drawn where the database holds
-    them at the scene's revision."""
-    out: list[Arrow] = []
-    jac: ErrorJacobian | None = None
-    T_w_m = snap.resolve(WORLD, BASE)
-    for rev in db.history():
-        if rev.source != "calibration" or rev.id > snap.revision:
-            continue
-        r = result_of(rev.data)
-        if not isinstance(r, LocalMapResult):
-            continue
-        model = db.region_model(r.region, snap.revision)
-        seen: dict[str, list[np.ndarray]] = {}
-        mapped: dict[str, list[np.ndarray]] = {}
-        for rd in r.readings:
-            if rd.depth != 0.0:
-                continue  # only in focus is the miss in the image the robot's error there
-            seen.setdefault(rd.feature, []).append(np.subtract(rd.v, rd.offset))
-            if model is None:
-                continue
-            q = np.asarray(rd.q, dtype=float)
-            T_m_e = robot.fk(q)
-            if model.get("coordinates") == "kinematic" and jac is None:
-                jac = ErrorJacobian(robot)
-            point = snap.resolve(FLANGE, r.camera)[:3, 3]
-            mapped.setdefault(rd.feature, []).append(
-                predict(model, T_m_e, q, jacobian=jac, point_e=point)[:2]
-            )
-        T_w_region = snap.resolve(WORLD, r.region)
-        for kind, vectors in (("seen", seen), ("map", mapped)):
-            for feature, v in vectors.items():
-                try:
-                    at = T_w_m @ snap.resolve(BASE, feature)
-                except RoblineError:
-                    continue
-                d = np.mean(v, axis=0)
-                d_w = T_w_region[:3, :2] @ d  # the region's x, y axes in world
-                what = "seen by the camera" if kind == "seen" else f"the {r.model} map"
-                out.append(
-                    Arrow(
-                        at[:3, 3],
-                        k * d_w,
-                        float(np.linalg.norm(d)),
-                        kind,
-                        f"{feature} ({r.region}): {float(np.linalg.norm(d)) * 1e3:.3f} mm, {what}",
-                    )
-                )
-    return out
-
-
 def placements_of(report: Mapping[str, Any], snap: Snapshot) -> list[Placement]:
     """A run report's placements against the holes as the database holds them."""
     out = []
@@ -281,10 +214,15 @@ def placements_of(report: Mapping[str, Any], snap: Snapshot) -> list[Placement]:
 
 
 def build_scene(
-    db: CellDatabase, revision: int | None = None, magnify: float = 20.0, title: str = ""
+    db: CellDatabase,
+    revision: int | None = None,
+    magnify: float = 20.0,
+    title: str = "",
+    map_magnify: float | None = None,
 ) -> Scene:
     """The scene of the cell in `db` at `revision` (default: the head); `magnify` scales
-    what calibration changed (module docstring)."""
+    what calibration changed (module docstring), `map_magnify` the local maps' arrows
+    (None: `robline.view.maps.auto_magnify`)."""
     snap = db.snapshot(revision)
     nominal = db.snapshot(min(NOMINAL_REVISION, snap.revision))
     spec = db.spec(snap.revision)
@@ -323,6 +261,9 @@ def build_scene(
                     f"{kind} {name}", kind, "world", T_w_m @ T_m_f @ body.T_frame_geom, shape, color
                 )
             )
+    arrows = map_arrows(db, robot, snap, 1.0)
+    k_map = auto_magnify(arrows, snap) if map_magnify is None else map_magnify
+    arrows = [dataclasses.replace(a, vector=k_map * a.vector) for a in arrows]
     mount = _Mount(tool_joint, T_j_e, frozenset(parts))
     frames = [FrameMark(WORLD, "world", "world", np.eye(4))]
     for name, f in spec.frames.items():
@@ -337,13 +278,14 @@ def build_scene(
         visuals=visuals,
         frames=frames,
         corrections=_corrections(spec, snap, nominal, mount, magnify),
-        arrows=_map_arrows(db, robot, snap, magnify),
+        arrows=arrows,
         parts=parts,
         part_heights=heights,
         tool_joint=tool_joint,
         T_joint_e=T_j_e,
         tcf={t: snap.resolve(FLANGE, t) for t in spec.tools},
         magnify=magnify,
+        map_magnify=k_map,
     )
 
 

@@ -53,7 +53,7 @@
   const cellLayer = layer("cell", "robot and cell", true);
   const frameLayer = layer("frames", "frames", true);
   const calLayer = layer("calibration", "calibration: nominal / corrected (x" + data.magnify + ")", true);
-  const mapLayer = layer("map", "local map: seen / map (x" + data.magnify + ")", true);
+  const mapLayer = layer("map", "local maps: the robot's error (x" + data.map_magnify + ")", true);
   const placeLayer = layer("placements", "placements (x" + data.placement_magnify + ")", true);
 
   // each drawn thing hangs from a parent: world, a robot joint or a part; joints and parts
@@ -147,7 +147,7 @@
     );
     parentIn(calLayer, c.parent).add(line);
   }
-  const ARROW = { seen: 0xe07b10, map: 0x2a6fdb };
+  const ARROW = { seen: 0xe07b10, map: 0x2a6fdb, field: 0x8a5cc2 };
   for (const a of data.arrows) {
     const v = new THREE.Vector3(...a.vector);
     const len = v.length();
@@ -208,7 +208,8 @@
     '<span class="sw" style="background:#9aa0a8"></span>nominal frame ' +
     '<span class="sw" style="background:#d0308a"></span>to corrected<br>' +
     '<span class="sw" style="background:#e07b10"></span>error seen ' +
-    '<span class="sw" style="background:#2a6fdb"></span>map at the looks<br>' +
+    '<span class="sw" style="background:#2a6fdb"></span>map at the looks ' +
+    '<span class="sw" style="background:#8a5cc2"></span>map field<br>' +
     '<span class="sw" style="background:#1f9d55"></span>placed within ' +
     '<span class="sw" style="background:#d62828"></span>outside the tolerance circle';
 
