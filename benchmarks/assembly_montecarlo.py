@@ -1,4 +1,6 @@
-"""The paper's assembly job on many virtual cells, three ways (issue 5, "What it must show").
+"""The paper's assembly job on many virtual cells, three ways (issue 5, "What it must show"):
+a thin wrapper over `robline twin` (its cells, its Dask cluster, its oracle), with this
+issue's tables and bars.
 
     .venv/bin/python benchmarks/assembly_montecarlo.py [--seeds 200] [--first-seed 0]
         [--jobs 2] [--quick] [--ways off on oracle] [--oracle-without-noise] [--json out.json]
@@ -28,7 +30,7 @@ ways move differently).
   later step fails places nothing more: its unplaced parts count as failures, and the runs
   are also counted separately with their reasons.
 - **oracle**: `tasks/assembly_uncalibrated.yaml` planned with the TRUE cell
-  (`benchmarks/assembly_oracle.py` has the details): the true frames (parts as delivered,
+  (`robline/cli/twin_oracle.py` has the details): the true frames (parts as delivered,
   the tools' true TCFs) written into a fresh database, and the true robot kinematics (the
   true Pinocchio model, its joint offsets folded into the joint placements) with an IK for
   what a 4-axis robot controls (a point and a yaw: the TCF, or the held part when placing).
@@ -66,13 +68,10 @@ import os
 import platform
 import re
 import sys
-import tempfile
 import time
-import traceback
 from collections import Counter
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass, field, replace
-from multiprocessing import Pool
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
@@ -80,20 +79,14 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(HERE))
 
-from assembly_oracle import OracleJob, write_truth  # noqa: E402
-
-from robline.cell.db import CellDatabase  # noqa: E402
 from robline.cell.loader import CellFile  # noqa: E402
 from robline.cli.format import table  # noqa: E402
 from robline.cli.run import checked_cell  # noqa: E402
-from robline.job.runner import start_joints  # noqa: E402
+from robline.cli.twin import run_twin  # noqa: E402
+from robline.cli.twin_run import CellRecord, CellRun, cell_file, script_of  # noqa: E402
 from robline.geometry import DEG, MM  # noqa: E402
-from robline.job.runner import Job, RunResult  # noqa: E402
-from robline.sim import VirtualCell, placement_report  # noqa: E402
-from robline.task import parse_task  # noqa: E402
-from robline.task.steps import Calibrate, Place, TaskScript  # noqa: E402
+from robline.task.steps import Place  # noqa: E402
 
 WAYS = ("off", "on", "oracle")
 TASKS = {
@@ -111,137 +104,19 @@ TIGHT_TOLERANCE = 0.0508 * MM  # parts with a position tolerance up to this are 
 OFF_TIGHT_MAX_RATE = 10.0  # [%]: a tight part "fails" with compensation off below this
 
 
-@dataclass
-class PartResult:
-    """One part of one run, scored against the truth. SI ([m], [rad])."""
-
-    part: str
-    hole: str
-    placed: bool
-    met: bool
-    position_error: float
-    angle_error: float
-    tolerance: float | None
-
-
-@dataclass
-class RunRecord:
-    """One way on one seed: `status` ok | check failed | calibration failed | stopped | error."""
-
-    way: str
-    seed: int
-    status: str
-    reason: str = ""
-    parts: list[PartResult] = field(default_factory=list)
-    calibration_s: float = 0.0  # executed time of the calibrate steps (motions, dwells) [s]
-    executed_s: float = 0.0  # executed time of the whole job [s]
-    wall_s: float = 0.0  # computer time of the run [s]
-
-
-# ---- one run (in a worker) ---------------------------------------------------------------
-_SCRIPTS: dict[str, TaskScript] = {}
-_CELLS: dict[str, CellFile] = {}
-
-
 #: the ways whose task is run without its calibrate steps (`--task` without
-#: `--uncalibrated`), and a cell file to run every task on instead of its own (`--cell`);
-#: set by `main` before the workers fork
+#: `--uncalibrated`: the twin's own off and oracle), and a cell file to run every task on
+#: instead of its own (`--cell`); set by `main`
 UNCALIBRATED: set[str] = set()
 CELL: str | None = None
 
-
-def _script(way: str) -> TaskScript:
-    path = str(TASKS[way])
-    key = f"{path}|{way in UNCALIBRATED}|{CELL}"
-    if key not in _SCRIPTS:
-        script = parse_task(path)
-        if way in UNCALIBRATED:
-            script = replace(
-                script, steps=tuple(s for s in script.steps if not isinstance(s, Calibrate))
-            )
-        if CELL is not None:
-            script = replace(script, cell=CELL, db=None)
-        _SCRIPTS[key] = script
-    return _SCRIPTS[key]
+RunRecord = CellRecord  #: one way on one seed (robline.cli.twin_run)
 
 
-def _cell_file(script: TaskScript) -> CellFile:
-    """The task's cell file, loaded and checked once per worker."""
-    if script.cell is None:
-        raise RuntimeError(f"{script.source}: the task names no cell file")
-    if script.cell not in _CELLS:
-        _CELLS[script.cell] = checked_cell(script.cell)
-    return _CELLS[script.cell]
-
-
-def _status(script: TaskScript, result: RunResult) -> tuple[str, str]:
-    """How a run ended, and why (the first check error, or where it stopped)."""
-    if not result.plan.ok:
-        return "check failed", str(result.plan.errors[0])
-    if result.stopped is None:
-        return "ok", ""
-    m = re.match(r"step (\d+)", result.stopped)
-    if m and isinstance(script.steps[int(m.group(1)) - 1], Calibrate):
-        return "calibration failed", result.stopped
-    return "stopped", result.stopped
-
-
-def _run(way: str, seed: int, noise_free: bool, sim: str | None = None) -> RunRecord:
-    script = _script(way)
-    cell_file = _cell_file(script)
-    spec = cell_file.spec
-    if sim is not None:  # another virtual cell of the same cell (--sim)
-        if sim not in _CELLS:
-            _CELLS[sim] = checked_cell(sim)
-        cell_file = _CELLS[sim]
-    with (
-        tempfile.TemporaryDirectory(prefix="robline-mc-") as tmp,
-        CellDatabase.create(
-            os.path.join(tmp, f"{spec.name}.db"),
-            spec,
-            reason=f"assembly_montecarlo {way} seed {seed}",
-            virtual_cell=cell_file.virtual_cell,
-        ) as db,
-    ):
-        job = Job(script, db)
-        cell = VirtualCell.from_file(cell_file, seed=seed, q0=start_joints(job))
-        if way == "oracle":
-            if noise_free:  # the check of the oracle: nothing should be left
-                cell.truth.noise = (0.0, 0.0)
-            write_truth(db, cell.truth)  # benchmark code: the oracle reads the truth
-            job = OracleJob(script, db, cell.truth)
-        result = job.run(cell)
-        placements = placement_report(cell)
-    status, reason = _status(script, result)
-    placed_parts = {s.part for s in script.steps if isinstance(s, Place)}
-    parts = [
-        PartResult(
-            p.part, p.hole, p.placed, p.met, p.position_error, p.angle_error, p.tolerance_position
-        )
-        for p in placements
-        if p.part in placed_parts
-    ]
-    calibration = sum(
-        r.executed_s for r in result.steps if isinstance(script.steps[r.index], Calibrate)
-    )
-    return RunRecord(
-        way, seed, status, reason, parts, calibration, sum(r.executed_s for r in result.steps)
-    )
-
-
-def run_one(item: tuple[str, int, bool, str | None]) -> RunRecord:
-    """Run one way on one seed (the oracle without noise if the flag says so, on the
-    virtual cell of `--sim` if given); an exception is recorded (status "error"), not
-    raised, so that one bad cell does not lose the others."""
-    way, seed, noise_free, sim = item
-    t0 = time.perf_counter()
-    try:
-        record = _run(way, seed, noise_free, sim)
-    except Exception as exc:
-        tb = traceback.format_exception(type(exc), exc, exc.__traceback__)
-        record = RunRecord(way, seed, "error", f"{type(exc).__name__}: {exc}\n" + "".join(tb[-3:]))
-    record.wall_s = time.perf_counter() - t0
-    return record
+def _item(way: str, seed: int, noise_free: bool, sim: str | None) -> CellRun:
+    """The twin's run of a way: its task file; the twin strips the calibrate steps of off
+    and oracle (nothing to strip from the uncalibrated task)."""
+    return CellRun(str(TASKS[way]), way, seed, sim, noise_free, CELL)
 
 
 # ---- statistics ------------------------------------------------------------------------
@@ -526,17 +401,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     seeds = list(range(args.first_seed, args.first_seed + args.seeds))
     ways = [w for w in WAYS if w in args.ways]
     say(_machine())
-    cell_file = _cell_file(_script(ways[0]))
-    spec = cell_file.spec
+    first = script_of(str(TASKS[ways[0]]), ways[0], CELL)
+    assert first.cell is not None, f"{first.source}: the task names no cell file"
+    own = cell_file(first.cell)
+    spec = own.spec
     if args.sim is not None:
         args.sim = str(Path(args.sim).resolve())
-        _CELLS[args.sim] = checked_cell(args.sim)
         say(f"virtual cell from {args.sim}")
-    say(_section(_CELLS.get(args.sim, cell_file) if args.sim else cell_file))
+    say(_section(cell_file(args.sim) if args.sim else own))
     for way in ways:
         note = ""
         if way == "oracle":
-            note = "  (planned with the true cell: benchmarks/assembly_oracle.py)"
+            note = "  (planned with the true cell: robline/cli/twin_oracle.py)"
             if args.oracle_without_noise:
                 note += "; REPEATABILITY NOISE OFF (--oracle-without-noise)"
         if way in UNCALIBRATED:
@@ -544,11 +420,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         say(f"  {way:6} {os.path.relpath(TASKS[way], ROOT)}{note}")
     say(
         f"{len(seeds)} seeds ({seeds[0]}..{seeds[-1]}) x {len(ways)} way(s) = "
-        f"{len(seeds) * len(ways)} runs on {args.jobs} worker(s)\n",
+        f"{len(seeds) * len(ways)} runs on a Dask LocalCluster of {args.jobs} worker(s) "
+        "(robline twin's)\n",
         flush=True,
     )
 
-    items = [(way, seed, args.oracle_without_noise, args.sim) for seed in seeds for way in ways]
+    items = [_item(way, seed, args.oracle_without_noise, args.sim) for seed in seeds for way in ways]
     t0 = time.perf_counter()
     records: list[RunRecord] = []
     step = max(1, len(items) // 20)
@@ -569,18 +446,12 @@ def main(argv: Sequence[str] | None = None) -> int:
                 flush=True,
             )
 
-    if args.jobs > 1:
-        with Pool(args.jobs) as pool:
-            for r in pool.imap_unordered(run_one, items):
-                progress(r)
-    else:
-        for item in items:
-            progress(run_one(item))
+    run_twin(items, workers=args.jobs, done=progress)
     wall = time.perf_counter() - t0
     records.sort(key=lambda r: (WAYS.index(r.way), r.seed))
 
     holes = {n: f for n, f in spec.frames.items() if f.kind == "target" and "part" in f.attrs}
-    placed = [s.part for s in _script(ways[0]).steps if isinstance(s, Place)]
+    placed = [s.part for s in first.steps if isinstance(s, Place)]
     parts = [
         (f.attrs["part"], n, f.attrs.get("tolerance", {}).get("position"))
         for n, f in holes.items()

@@ -56,6 +56,7 @@ def build_parser() -> argparse.ArgumentParser:
     from robline.cli import plot as cli_plot
     from robline.cli import robot as cli_robot
     from robline.cli import run as cli_run
+    from robline.cli import twin as cli_twin
     from robline.cli import view as cli_view
 
     parser = argparse.ArgumentParser(
@@ -76,6 +77,7 @@ def build_parser() -> argparse.ArgumentParser:
     cli_export.add_commands(sub)
     cli_plot.add_commands(sub, cli_db.db_path)
     cli_view.add_commands(sub, cli_db.db_path)
+    cli_twin.add_commands(sub)
     return parser
 
 

@@ -1,9 +1,10 @@
 """Figures of a Monte Carlo of a job over many virtual cells (`robline plot --twin`): each
 part's placement error distribution against its hole's tolerance, and the yields.
 
-The input is the run records of `benchmarks/assembly_montecarlo.py --json` (a list, one
-record per way and seed: `way`, `seed`, `status`, and `parts`, each with `part`, `hole`,
-`placed`, `met`, `position_error` [m], `angle_error` [rad], `tolerance` [m] or null). A
+The input is the run records of `robline twin --json` (its `records`) or of
+`benchmarks/assembly_montecarlo.py --json` (a list): one record per way and seed, `way`,
+`seed`, `status`, and `parts`, each with `part`, `hole`, `placed`, `met`,
+`position_error` [m], `angle_error` [rad], `tolerance` [m] or null. A
 part never placed, or of a run that failed, counts as missed. The yield of a part is its
 share of runs within tolerance; a run's yield is the share of runs with every part within.
 """
@@ -55,6 +56,8 @@ def read_twin(path: Path) -> list[dict[str, Any]]:
         data = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise RoblineError(f"{path}: cannot read the Monte Carlo's records: {exc}") from exc
+    if isinstance(data, dict) and "records" in data:  # robline twin --json
+        data = data["records"]
     ok = (
         isinstance(data, list)
         and data
@@ -62,8 +65,8 @@ def read_twin(path: Path) -> list[dict[str, Any]]:
     )
     if not ok:
         raise RoblineError(
-            f"{path}: not a Monte Carlo's run records (a list of {{way, seed, status, parts}}, "
-            "as benchmarks/assembly_montecarlo.py --json writes)"
+            f"{path}: not a Monte Carlo's run records (robline twin --json, or a list of "
+            "{way, seed, status, parts})"
         )
     return list(data)
 

@@ -1,7 +1,8 @@
-"""The oracle of `benchmarks/assembly_montecarlo.py`: the assembly job planned with the TRUE cell.
+"""The oracle of `robline twin --oracle`: a task planned with the TRUE cell.
 
-Benchmark code: it reads a virtual cell's truth (`VirtualCell.truth`, there for the scoring
-and this oracle only), which nothing in robline that plans or calibrates may do. What the
+Scoring code of the command line: it reads a virtual cell's truth (`VirtualCell.truth`,
+there for the scoring and this oracle only), which nothing in robline that plans or
+calibrates may do (tests/sim/test_sim_boundary.py). What the
 oracle plans with, and how it gets it into robline's own planner:
 
 - **Frames**: every frame whose true pose differs from the nominal one (the parts as
@@ -10,7 +11,7 @@ oracle plans with, and how it gets it into robline's own planner:
   the true targets and TCFs from the database as it reads any calibrated value.
 - **Kinematics**: the true robot is the nominal Pinocchio model with placement errors
   (link lengths, axis tilts) and joint zero offsets added to the commanded q
-  (`robline.sim.truth.TrueRobot`). `true_robot_model` folds each offset into its joint's
+  (the virtual cell's true robot). `true_robot_model` folds each offset into its joint's
   placement (`M_i · exp(S_i · offset_i)`), so that the model's FK of the COMMANDED q is the
   true flange pose: `fk(q) == TrueRobot.fk(q)`; the planner and the controller keep
   talking about the same commanded joints and limits. The job's `CellRobot` gets this
@@ -42,6 +43,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -51,7 +53,7 @@ from robline.cell.spec import FLANGE, ROOTS, WORLD, CellSpec
 from robline.errors import JointLimitError, PlanError, UnreachableError
 from robline.geometry import inv
 from robline.job.runner import Job
-from robline.plan.motion import Motion, PlannedStep, PlanState
+from robline.plan.motion import Action, Motion, PlannedStep, PlanState
 from robline.plan.planner import Planner
 from robline.robot.cell_robot import CellRobot
 from robline.robot.ik import Configuration, IKSolution, IKSolver, make_solver
@@ -71,9 +73,10 @@ LIMIT_TOL = 1e-10
 WRITE_TOL = 1e-12
 
 
-def true_robot_model(truth) -> RobotModel:
+def true_robot_model(truth: Any) -> RobotModel:
     """A `RobotModel` of the true robot whose FK of the commanded q is the true flange pose
-    (the joint offsets folded into the joint placements). `truth`: a `robline.sim` Truth."""
+    (the joint offsets folded into the joint placements); `truth` is the virtual cell's
+    (`VirtualCell.truth`)."""
     nominal: RobotModel = truth.nominal
     true = truth.robot
     model = pin.Model(true.model)  # a copy: the truth stays untouched
@@ -92,7 +95,7 @@ def _root(spec: CellSpec, name: str) -> str:
     return name
 
 
-def write_truth(db: CellDatabase, truth) -> int:
+def write_truth(db: CellDatabase, truth: Any) -> int:
     """Write every frame's true pose (in its parent's frame) that differs from the
     database's into one new revision; returns it."""
     spec = db.spec()
@@ -260,7 +263,7 @@ class OraclePlanner(Planner):
             planned, after = super().plan_step(index, step, state)
         finally:
             self.ik.aim(None)
-        items = []
+        items: list[Motion | Action] = []
         for item in planned.items:
             if not isinstance(item, Motion):
                 items.append(item)
@@ -278,7 +281,7 @@ class OraclePlanner(Planner):
 class OracleJob(Job):
     """A `Job` planned with the true cell: `db` must hold the truth (`write_truth`)."""
 
-    def __init__(self, script: TaskScript, db: CellDatabase, truth) -> None:
+    def __init__(self, script: TaskScript, db: CellDatabase, truth: Any) -> None:
         super().__init__(script, db)
         model = true_robot_model(truth)
         solver = TrueKinematicsIK(model, self.robot.robot, db.resolve(FLANGE, script.tool))
