@@ -113,3 +113,14 @@ RIGID_FIT_STEP_TOL = 1e-13
 RIGID_PLANAR_TOL = 1e-6
 #: a local map's Gauss-Newton stops when the largest step is below this [m | rad]
 MAP_FIT_STEP_TOL = 1e-15
+#: the twin's oracle: its true-kinematics Newton stops when the point is this close [m] and
+#: the yaw this close [rad] ...
+ORACLE_CONVERGED = 1e-12
+#: ... and accepts a solution no worse than these (robline's IK contract) [m], [rad]
+ORACLE_ACCEPT_POSITION = 1e-9
+ORACLE_ACCEPT_YAW = 1e-9
+#: a joint value of the oracle's IK this far outside its limit is clipped onto it [rad | m]
+ORACLE_LIMIT_TOL = 1e-10
+#: a true frame pose differing from the nominal by more than this is written into the
+#: oracle's database [m, -]
+ORACLE_WRITE_TOL = 1e-12

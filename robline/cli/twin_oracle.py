@@ -60,17 +60,15 @@ from robline.robot.ik import Configuration, IKSolution, IKSolver, make_solver
 from robline.robot.model import RobotModel
 from robline.task import steps as st
 from robline.task.steps import TaskScript
+from robline.tolerances import (
+    ORACLE_ACCEPT_POSITION,
+    ORACLE_ACCEPT_YAW,
+    ORACLE_CONVERGED,
+    ORACLE_LIMIT_TOL,
+    ORACLE_WRITE_TOL,
+)
 
-#: Newton stops when the point is this close [m] and the yaw this close [rad]
-CONVERGED = 1e-12
-#: and accepts a solution no worse than these (robline's IK contract)
-ACCEPT_POSITION = 1e-9
-ACCEPT_YAW = 1e-9
-MAX_ITERATIONS = 25
-#: a joint value this far [rad | m] outside its limit is clipped onto it
-LIMIT_TOL = 1e-10
-#: a true frame pose differing from the nominal by more than this is written [m, -]
-WRITE_TOL = 1e-12
+MAX_ITERATIONS = 25  #: of the true-kinematics Newton (tolerances: robline.tolerances)
 
 
 def true_robot_model(truth: Any) -> RobotModel:
@@ -108,7 +106,7 @@ def write_truth(db: CellDatabase, truth: Any) -> int:
     changes = {}
     for name, frame in spec.frames.items():
         T = inv(true_pose(frame.parent)) @ true_pose(name)
-        if np.max(np.abs(T - frame.T)) > WRITE_TOL:
+        if np.max(np.abs(T - frame.T)) > ORACLE_WRITE_TOL:
             changes[name] = T
     return db.apply(changes, "manual", "oracle: the truth")
 
@@ -203,7 +201,7 @@ class TrueKinematicsIK(IKSolver):
                 r[3] = math.atan2(M[1, 0], M[0, 0])
                 yaw = abs(r[3])
             pos = math.sqrt(r[0] ** 2 + r[1] ** 2 + r[2] ** 2)
-            if pos <= CONVERGED and yaw <= CONVERGED:
+            if pos <= ORACLE_CONVERGED and yaw <= ORACLE_CONVERGED:
                 break
             J = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
             d0, d1, d2 = (T[:3, 3] - data.oMf[fid].translation).tolist()
@@ -216,7 +214,7 @@ class TrueKinematicsIK(IKSolver):
             else:
                 A[3] = z_goal @ Jw
                 q = q - np.linalg.solve(A, r)
-        if pos > ACCEPT_POSITION or yaw > ACCEPT_YAW:
+        if pos > ORACLE_ACCEPT_POSITION or yaw > ORACLE_ACCEPT_YAW:
             raise UnreachableError(
                 f"true robot {self.robot.name!r}: no convergence after {its} iterations "
                 f"(point {pos * 1e3:.3g} mm, yaw {math.degrees(yaw):.3g} deg off)",
@@ -226,7 +224,7 @@ class TrueKinematicsIK(IKSolver):
         lo, hi = self.robot.lower, self.robot.upper
         excess = np.maximum(lo - q, q - hi)
         j = int(np.argmax(excess))
-        if excess[j] > LIMIT_TOL:
+        if excess[j] > ORACLE_LIMIT_TOL:
             raise JointLimitError(
                 f"true robot {self.robot.name!r}: joint {self.robot.limits.names[j]!r} "
                 f"{excess[j]:.3g} beyond its limit",
