@@ -124,3 +124,9 @@ ORACLE_LIMIT_TOL = 1e-10
 #: a true frame pose differing from the nominal by more than this is written into the
 #: oracle's database [m, -]
 ORACLE_WRITE_TOL = 1e-12
+#: robline view: a frame's own pose counts as moved by calibration beyond this shift [m] ...
+VIEW_MOVED_SHIFT = 1e-7
+#: ... or this turn [rad]
+VIEW_MOVED_TURN = 1e-6
+#: robline view: a suction switching on picks the part whose top is this near its TCF [m]
+VIEW_GRIP_REACH = 0.010

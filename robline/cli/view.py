@@ -105,6 +105,11 @@ def _view(args: argparse.Namespace, db_path: Callable[[argparse.Namespace], Path
         raise RoblineError(f"-o {out}: no such folder")
     if args.task and (args.report or args.trajectory):
         raise RoblineError("--run records its own report and trajectory: give them or --run")
+    for option, path in (("--report", args.report), ("--trajectory", args.trajectory)):
+        if path is not None and not Path(path).is_file():
+            raise RoblineError(f"{option} {path}: no such file")
+    if args.task and out.suffix.lower() in (".json", ".csv"):
+        raise RoblineError(f"-o {out}: the page is an .html file (--run keeps its .json, .csv)")
     if args.task and not args.db:
         raise RoblineError(
             "--run needs --db: the database the run calibrates (made from the task's cell "

@@ -29,6 +29,7 @@ import numpy as np
 import pinocchio as pin
 
 from robline.errors import RoblineError
+from robline.tolerances import VIEW_GRIP_REACH
 from robline.trajectory.csvio import TrajectoryFile
 from robline.trajectory.timeline import Timeline, resample
 from robline.view.scene import Scene
@@ -37,7 +38,7 @@ __all__ = ["GRIP_REACH", "VIEW_PERIOD", "Mark", "Motion", "PartPhase", "Step", "
 
 VIEW_PERIOD = 0.04  #: [s] the viewer's default frame period (25 frames a second)
 MAX_FRAMES = 40_000  #: more frames than this: the period grows to keep the file small
-GRIP_REACH = 0.010  #: [m] how far from a part's top a switching suction picks it up
+GRIP_REACH = VIEW_GRIP_REACH  #: [m] how far from a part's top a switching suction picks it up
 
 
 @dataclass(frozen=True)

@@ -27,6 +27,7 @@ from robline.cell.spec import BASE, FLANGE, WORLD, CellSpec
 from robline.errors import RoblineError
 from robline.robot.model import RobotModel, load_robot, urdf_path
 from robline.robot.shapes import cell_bodies
+from robline.tolerances import VIEW_MOVED_SHIFT, VIEW_MOVED_TURN
 from robline.view.drawables import Shape, Visual, from_coal, robot_visuals
 from robline.view.maps import Arrow, auto_magnify, map_arrows
 
@@ -42,8 +43,6 @@ __all__ = [
 ]
 
 NOMINAL_REVISION = 1  #: the cell file as loaded: what calibration is drawn against
-CHANGED_POSITION = 1e-7  #: [m] a frame's own pose counts as changed beyond this shift ...
-CHANGED_ANGLE = 1e-6  #: [rad] ... or this turn
 COLORS: dict[str, tuple[float, float, float, float]] = {
     "fixture": (0.62, 0.66, 0.72, 1.0),
     "board": (0.36, 0.55, 0.42, 1.0),
@@ -97,7 +96,9 @@ class Placement:
 
 @dataclass
 class Scene:
-    """Everything drawn but the motion; `moving` the robot joints whose poses change."""
+    """Everything drawn but the motion: the robot and its visuals, the frames, what
+    calibration changed, the maps' arrows, the parts where they lie, the tools' TCFs on
+    the joint that carries the flange, the magnifications, and a run's placements."""
 
     title: str
     cell: str
@@ -167,7 +168,7 @@ def _corrections(
         except RoblineError:
             continue  # a frame added after the nominal revision has no nominal pose
         shift, turn = _change(np.asarray(old.T), np.asarray(rec.T))
-        if shift <= CHANGED_POSITION and turn <= CHANGED_ANGLE:
+        if shift <= VIEW_MOVED_SHIFT and turn <= VIEW_MOVED_TURN:
             continue
         p = f.parent or WORLD
         root, parent, T_s_root = mount.of(spec, p)

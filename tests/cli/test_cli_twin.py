@@ -92,3 +92,16 @@ def test_a_task_that_does_not_parse_is_refused_with_its_place(tmp_path, capsys) 
     bad.write_text("task: t\nsteps: [\n")
     assert main(["twin", str(bad)]) == 2
     assert f"{bad}:" in capsys.readouterr().err
+
+
+def test_the_cells_run_on_a_schedulers_workers(tmp_path, capsys) -> None:
+    from distributed import LocalCluster
+
+    with LocalCluster(n_workers=1, threads_per_worker=1, dashboard_address=":0") as cluster:
+        out = tmp_path / "t.json"
+        argv = ["twin", str(TASK), "--cells", "2", "--scheduler", cluster.scheduler_address]
+        assert main([*argv, "--json", str(out)]) == 0
+        assert len(cluster.workers) == 1  # the cluster is the caller's: left running
+    printed = capsys.readouterr().out
+    assert cluster.scheduler_address in printed
+    assert [r["status"] for r in json.loads(out.read_text())["records"]] == ["ok", "ok"]

@@ -32,6 +32,8 @@ def test_the_cell_at_rest(db, tmp_path, capsys) -> None:
         (["--frames", "nowhere"], "no frame 'nowhere'"),
         (["--run", "tasks/tour.yaml", "--report", "r.json"], "--run records its own"),
         (["--revision", "99"], "revision"),
+        (["--trajectory", "nowhere.csv"], "--trajectory nowhere.csv: no such file"),
+        (["--report", "nowhere.json"], "--report nowhere.json: no such file"),
     ],
 )
 def test_bad_input_is_refused_and_writes_nothing(db, tmp_path, capsys, extra, message) -> None:
