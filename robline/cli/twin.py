@@ -38,8 +38,9 @@ examples:
   robline plot --twin twin.json -o figures
 
 Prints, per way and part: the yield (runs within tolerance; a part not placed counts as
-missed) with its 95 % interval (Wilson's), and the position error's mean, standard
-deviation, p95 and max against the hole's tolerance [mm]; per way: the yield of all
+missed) with its 95 % interval (Wilson's), the position error's mean, standard deviation,
+p95 and max against the hole's tolerance, and the standard deviations of its x and y in
+the hole's axes [mm]; per way: the yield of all
 placements and of whole runs (every part within), the calibration's and the rest of the
 job's robot time, the computer time per cell; and the cells that did not complete, by
 reason. Exit status 0 when every cell ran (whatever its yield), 1 when a cell raised, 2 for
@@ -161,12 +162,13 @@ def report_lines(records: Sequence[CellRecord]) -> list[str]:
             _f(s.std, 1 / MM),
             _f(s.p95, 1 / MM),
             _f(s.max, 1 / MM),
+            f"{_f(s.std_x, 1 / MM)} {_f(s.std_y, 1 / MM)}",
         ]
         for s in part_stats(records)
     ]
     head = ["way", "part", "hole", "tol [mm]", "met/runs", "yield %", "95 % CI"]
-    head += ["mean", "std", "p95", "max [mm]"]
-    lines = [table(head, rows, right=list(range(3, 11)), width=terminal_width()), ""]
+    head += ["mean", "std", "p95", "max", "std x y [mm]"]
+    lines = [table(head, rows, right=list(range(3, 12)), width=terminal_width()), ""]
     wrows = [
         [
             w.way,

@@ -50,7 +50,8 @@ class CellRun:
 
 @dataclass
 class PartResult:
-    """One part of one run, scored against the truth. SI ([m], [rad])."""
+    """One part of one run, scored against the truth: its error in the hole's axes (dx,
+    dy, |(dx, dy)|, the turn about the hole's Z). SI ([m], [rad])."""
 
     part: str
     hole: str
@@ -59,6 +60,8 @@ class PartResult:
     position_error: float
     angle_error: float
     tolerance: float | None
+    dx: float = 0.0
+    dy: float = 0.0
 
 
 @dataclass
@@ -145,7 +148,15 @@ def _run(item: CellRun) -> CellRecord:
     placed = {s.part for s in script.steps if isinstance(s, Place)}
     parts = [
         PartResult(
-            p.part, p.hole, p.placed, p.met, p.position_error, p.angle_error, p.tolerance_position
+            p.part,
+            p.hole,
+            p.placed,
+            p.met,
+            p.position_error,
+            p.angle_error,
+            p.tolerance_position,
+            p.dx,
+            p.dy,
         )
         for p in placements
         if p.part in placed

@@ -37,8 +37,9 @@ def wilson(k: int, n: int, z: float = Z95) -> tuple[float, float]:
 @dataclass(frozen=True)
 class PartStats:
     """One part under one way: its hole and position tolerance [m], the runs, how many
-    placed it and met its tolerance, the yield [%] with its 95 % interval, and the position
-    error of the placed ones [m]: mean, standard deviation (ddof 0), p95, max (NaN: none)."""
+    placed it and met its tolerance, the yield [%] with its 95 % interval, the position
+    error of the placed ones [m]: mean, standard deviation (ddof 0), p95, max (NaN: none),
+    and the standard deviations of its x and y in the hole's axes [m]."""
 
     way: str
     part: str
@@ -53,6 +54,8 @@ class PartStats:
     std: float
     p95: float
     max: float
+    std_x: float = math.nan
+    std_y: float = math.nan
 
     @property
     def rate(self) -> float:
@@ -105,6 +108,7 @@ def part_stats(records: Sequence[CellRecord]) -> list[PartStats]:
         for part, hole, tol in parts:
             got = [p for r in runs for p in r.parts if p.part == part]
             err = np.array([p.position_error for p in got if p.placed])
+            xy = np.array([(p.dx, p.dy) for p in got if p.placed]).reshape(-1, 2)
             met = sum(p.met for p in got)
             d = (
                 (
@@ -118,7 +122,16 @@ def part_stats(records: Sequence[CellRecord]) -> list[PartStats]:
             )
             out.append(
                 PartStats(
-                    way, part, hole, tol, len(runs), err.size, met, *wilson(met, len(runs)), *d
+                    way,
+                    part,
+                    hole,
+                    tol,
+                    len(runs),
+                    err.size,
+                    met,
+                    *wilson(met, len(runs)),
+                    *d,
+                    *(xy.std(axis=0).tolist() if len(xy) else (math.nan, math.nan)),
                 )
             )
     return out
