@@ -30,7 +30,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("robline.control",),
     ("robline.calibration", "robline.sim"),
     ("robline.job",),
-    ("robline.export", "robline.plots", "robline.view"),
+    ("robline.export", "robline.plots", "robline.predict", "robline.view"),
     ("robline.cli",),
 )
 #: modules at the top of the package that belong to no layer

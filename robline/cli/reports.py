@@ -5,6 +5,7 @@ the result's type (`robline.calibration.registry.RESULTS`), and one line per rev
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -23,6 +24,48 @@ from robline.cli.format import table
 from robline.geometry.se3 import matrix_to_rpy
 
 TO_MM, TO_DEG = 1e3, 180.0 / math.pi  #: SI -> mm, rad -> deg (robline.geometry.MM is 1e-3)
+
+
+def prediction_lines(predictions: Sequence[Any], min_yield: float | None = None) -> list[str]:
+    """`robline check`'s table of predicted placements (`robline.predict.PartPrediction`)
+    and its go / no-go line."""
+    rows = []
+    for p in predictions:
+        rows.append(
+            [
+                p.part,
+                p.hole,
+                f"{p.sigma_x * TO_MM:.4f}",
+                f"{p.sigma_y * TO_MM:.4f}",
+                f"{p.r95 * TO_MM:.4f}",
+                "-" if p.tolerance is None else f"{p.tolerance * TO_MM:.4f}",
+                f"{p.sigma_angle * TO_DEG:.4f}",
+                "-" if p.tolerance_angle is None else f"{p.tolerance_angle * TO_DEG:.2f}",
+                "-" if p.p_within is None else f"{100 * p.p_within:.2f}",
+                p.why or max(p.terms, key=lambda t: float(np.trace(t.covariance))).name,
+            ]
+        )
+    heads = ["part", "hole", "sx [mm]", "sy [mm]", "r95 [mm]", "tol [mm]", "s ang [deg]"]
+    heads += ["tol [deg]", "yield %", "largest term"]
+    head = (
+        "predicted placements (the robot's stated repeatability and the calibration the task "
+        "plans; sx, sy in the hole's axes, r95 the radius holding 95 %):"
+    )
+    lines = [head, table(heads, rows, right=list(range(2, 9)))]
+    known = [p.p_within for p in predictions if p.p_within is not None]
+    if len(known) < len(predictions):
+        lines.append("no-go: some placements cannot be predicted (see their notes)")
+    elif known:
+        worst = min(known)
+        bar = 0.99 if min_yield is None else min_yield
+        verdict = "go" if worst >= bar else "no-go"
+        lines.append(
+            f"{verdict}: the worst part's predicted yield {100 * worst:.2f} % against "
+            f"{100 * bar:.2f} %"
+            + (" (--min-yield)" if min_yield is not None else "")
+            + f"; all {len(known)} parts at once {100 * math.prod(known):.2f} %"
+        )
+    return lines
 
 
 def plain_json(x: Any) -> Any:

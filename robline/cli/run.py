@@ -34,6 +34,7 @@ from robline.trajectory.timeline import resample
 from robline.trajectory.types import SAMPLE_DT
 
 if TYPE_CHECKING:  # the scoring's records, for the annotations only
+    from robline.predict.placements import PartPrediction
     from robline.sim import Placement, TargetDeviation
 
 
@@ -47,12 +48,21 @@ def add_commands(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> No
         "database, plan every motion (IK within joint limits, approach and retract "
         "points, straight lines without a branch flip, Ruckig timing) and check "
         "every sample for collisions. Every problem is printed as "
-        "file:line:col: message; exit status 2 if there is any.",
+        "file:line:col: message; exit status 2 if there is any. Then, for a task that "
+        "places parts, each placement's predicted error against its tolerance, from the "
+        "robot's stated repeatability and the calibration the task plans (robline.predict): "
+        "its standard deviations in the hole's axes, the radius holding 95 %% of it, the "
+        "turn's, the probability of meeting the tolerance, and a go / no-go line.",
         epilog="example:\n  robline check tasks/assembly.yaml",
     )
     p.add_argument("task", help="the task script (YAML)")
     p.add_argument("--db", help="check against this database (default: the task's cell or db)")
     p.add_argument("--json", action="store_true", help="print the plan summary as JSON")
+    p.add_argument(
+        "--min-yield",
+        metavar="P",
+        help="fail (exit 2) when any part's predicted yield is below P (e.g. 99.5%% or 0.995)",
+    )
     p.set_defaults(run=_check)
 
     p = sub.add_parser(
@@ -244,11 +254,14 @@ def _check_plan(args: argparse.Namespace) -> int:
     script = parse_task(args.task) if args.json else parse_or_report(args.task)
     if script is None:
         return 2
+    min_yield = _fraction(args.min_yield) if args.min_yield is not None else None
     with database_of(script, args.db, create=False) as (db, note):
         job = Job(script, db)
         t0 = time.perf_counter()
-        plan = job.plan(start_joints(job))
+        q0 = start_joints(job)
+        plan = job.plan(q0)
         elapsed = time.perf_counter() - t0
+        predictions = _predictions(job, plan, q0) if plan.ok else []
     n_cal = sum(isinstance(step, Calibrate) for step in script.steps)
     if args.json:
         print(
@@ -277,6 +290,7 @@ def _check_plan(args: argparse.Namespace) -> int:
                         for sp in plan.steps
                         for c in sp.planned.targets
                     ],
+                    "predictions": [_prediction_json(p) for p in predictions],
                 },
                 indent=2,
             )
@@ -296,7 +310,53 @@ def _check_plan(args: argparse.Namespace) -> int:
             f"{args.task}: ok against {note}: {_plan_summary(plan)}{untimed}; checked in "
             f"{elapsed * 1e3:.0f} ms"
         )
+        if predictions:
+            print("\n" + "\n".join(reports.prediction_lines(predictions, min_yield)))
+    low = [p for p in predictions if min_yield is not None and (p.p_within or 0.0) < min_yield]
+    if low:
+        names = ", ".join(f"{p.part} {100 * (p.p_within or 0.0):.2f} %" for p in low)
+        print(
+            f"{args.task}: predicted yield below --min-yield {100 * (min_yield or 0):.2f} %: "
+            f"{names}",
+            file=sys.stderr,
+        )
+        return 2
     return 0
+
+
+def _fraction(text: str) -> float:
+    """A yield given as '99.5%' or 0.995, as a fraction in [0, 1]."""
+    raw = str(text).strip()
+    try:
+        value = float(raw[:-1]) / 100.0 if raw.endswith("%") else float(raw)
+    except ValueError:
+        value = math.nan
+    if not 0.0 <= value <= 1.0:
+        raise RoblineError(f"--min-yield is a yield like 99.5% or 0.995, found {text!r}")
+    return value
+
+
+def _predictions(job: Job, plan: Plan, q0: Any) -> list[PartPrediction]:
+    from robline.predict.placements import predict_placements
+
+    return predict_placements(job, plan, q0)
+
+
+def _prediction_json(p: PartPrediction) -> dict[str, Any]:
+    return {
+        "part": p.part,
+        "hole": p.hole,
+        "step": p.step,
+        "sigma_x_mm": p.sigma_x / MM,
+        "sigma_y_mm": p.sigma_y / MM,
+        "r95_mm": p.r95 / MM,
+        "sigma_angle_deg": p.sigma_angle / DEG,
+        "tolerance_mm": None if p.tolerance is None else p.tolerance / MM,
+        "tolerance_deg": None if p.tolerance_angle is None else p.tolerance_angle / DEG,
+        "p_within": p.p_within,
+        "terms": {t.name: [v / MM for v in t.sigma] for t in p.terms},
+        "why": p.why,
+    }
 
 
 def parse_or_report(path: str) -> TaskScript | None:

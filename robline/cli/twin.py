@@ -16,17 +16,23 @@ import json
 import logging
 import os
 import sys
+import tempfile
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import asdict
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
+from robline.cell.spec import CellSpec
 from robline.cli.format import table, terminal_width
 from robline.cli.twin_run import WAYS, CellRecord, CellRun, cell_file, run_cell, script_of
 from robline.cli.twin_stats import failures, part_stats, way_stats
 from robline.errors import RoblineError
 from robline.geometry import MM
+from robline.task.steps import TaskScript
+
+if TYPE_CHECKING:
+    from robline.predict.placements import PartPrediction
 
 FORMAT = "robline twin 1"
 
@@ -40,11 +46,12 @@ examples:
 Prints, per way and part: the yield (runs within tolerance; a part not placed counts as
 missed) with its 95 % interval (Wilson's), the position error's mean, standard deviation,
 p95 and max against the hole's tolerance, and the standard deviations of its x and y in
-the hole's axes [mm]; per way: the yield of all
-placements and of whole runs (every part within), the calibration's and the rest of the
-job's robot time, the computer time per cell; and the cells that did not complete, by
-reason. Exit status 0 when every cell ran (whatever its yield), 1 when a cell raised, 2 for
-a mistake of the user's.
+the hole's axes [mm]; per way: the yield of all placements and of whole runs (every part
+within), the calibration's and the rest of the job's robot time, the computer time per
+cell; the cells that did not complete, by reason; and each part's predicted error and
+yield (robline check's, before anything moves) beside what the cells measured. Exit
+status 0 when every cell ran (whatever its yield), 1 when a cell raised, 2 for a mistake
+of the user's.
 """
 
 
@@ -225,6 +232,9 @@ def _twin(args: argparse.Namespace) -> int:
     records = run_twin(items, args.workers, args.scheduler, _progress(len(items)))
     wall = time.perf_counter() - t0
     print("\n".join(report_lines(records)))
+    predictions = _predicted(script, cell_file(script.cell).spec)
+    if predictions and "on" in ways:
+        print("\n" + "\n".join(beside_lines(records, predictions)))
     work = sum(r.wall_s for r in records)
     print(f"wall time {wall:.1f} s for {work:.1f} s of computing ({work / wall:.2f} cells at once)")
     if args.json:
@@ -236,6 +246,15 @@ def _twin(args: argparse.Namespace) -> int:
             "ways": ways,
             "sim": sim,
             "wall_s": wall,
+            "predictions": [
+                {
+                    "part": p.part,
+                    "sigma_x": p.sigma_x,
+                    "sigma_y": p.sigma_y,
+                    "p_within": p.p_within,
+                }
+                for p in predictions
+            ],
             "records": [asdict(r) for r in records],
         }
         try:
@@ -244,6 +263,51 @@ def _twin(args: argparse.Namespace) -> int:
             raise RoblineError(f"cannot write {args.json}: {exc}") from exc
         print(f"wrote {args.json}")
     return 1 if any(r.status == "error" for r in records) else 0
+
+
+def _predicted(script: TaskScript, spec: CellSpec) -> list[PartPrediction]:
+    """The task's placements predicted before anything moves, on a fresh database of its
+    cell (what `robline check` prints); none if the task does not check there."""
+    from robline.cell.db import CellDatabase
+    from robline.job.runner import Job, start_joints
+    from robline.predict.placements import predict_placements
+
+    with (
+        tempfile.TemporaryDirectory(prefix="robline-twin-") as tmp,
+        CellDatabase.create(os.path.join(tmp, "c.db"), spec) as db,
+    ):
+        job = Job(script, db)
+        q0 = start_joints(job)
+        plan = job.plan(q0)
+        return predict_placements(job, plan, q0) if plan.ok else []
+
+
+def beside_lines(records: Sequence[CellRecord], predictions: Sequence[PartPrediction]) -> list[str]:
+    """The prediction beside the measurement of way `on`: per part the standard deviations
+    along the hole's x, y [mm] and the yield [%], with the measured yield's 95 % interval."""
+    measured = {s.part: s for s in part_stats(records) if s.way == "on"}
+    rows = []
+    for p in predictions:
+        m = measured.get(p.part)
+        if m is None:
+            continue
+        pred = "-" if p.p_within is None else f"{100 * p.p_within:.2f}"
+        rows.append(
+            [
+                p.part,
+                f"{p.sigma_x / MM:.4f} {p.sigma_y / MM:.4f}",
+                f"{_f(m.std_x, 1 / MM)} {_f(m.std_y, 1 / MM)}",
+                f"{p.sigma_x / m.std_x:.2f} {p.sigma_y / m.std_y:.2f}" if m.std_x > 0 else "-",
+                pred,
+                f"{m.rate:.2f} ({m.low:.1f}-{m.high:.1f})",
+            ]
+        )
+    head = ["part", "predicted sx sy [mm]", "measured sx sy", "ratio", "predicted yield %"]
+    head.append("measured (95 % CI)")
+    return [
+        "the prediction (robline check, before anything moves) beside the measurement (on):",
+        table(head, rows, right=[1, 2, 3, 4, 5], width=terminal_width()),
+    ]
 
 
 def _progress(total: int) -> Callable[[CellRecord], None]:
@@ -273,4 +337,4 @@ def _progress(total: int) -> Callable[[CellRecord], None]:
     return done
 
 
-__all__ = ["FORMAT", "add_commands", "report_lines", "run_twin"]
+__all__ = ["FORMAT", "add_commands", "beside_lines", "report_lines", "run_twin"]
