@@ -232,7 +232,7 @@ def _twin(args: argparse.Namespace) -> int:
     records = run_twin(items, args.workers, args.scheduler, _progress(len(items)))
     wall = time.perf_counter() - t0
     print("\n".join(report_lines(records)))
-    predictions = _predicted(script, cell_file(script.cell).spec)
+    predictions = predicted_placements(script, cell_file(script.cell).spec)
     if predictions and "on" in ways:
         print("\n" + "\n".join(beside_lines(records, predictions)))
     work = sum(r.wall_s for r in records)
@@ -265,7 +265,7 @@ def _twin(args: argparse.Namespace) -> int:
     return 1 if any(r.status == "error" for r in records) else 0
 
 
-def _predicted(script: TaskScript, spec: CellSpec) -> list[PartPrediction]:
+def predicted_placements(script: TaskScript, spec: CellSpec) -> list[PartPrediction]:
     """The task's placements predicted before anything moves, on a fresh database of its
     cell (what `robline check` prints); none if the task does not check there."""
     from robline.cell.db import CellDatabase
@@ -337,4 +337,11 @@ def _progress(total: int) -> Callable[[CellRecord], None]:
     return done
 
 
-__all__ = ["FORMAT", "add_commands", "beside_lines", "report_lines", "run_twin"]
+__all__ = [
+    "FORMAT",
+    "add_commands",
+    "beside_lines",
+    "predicted_placements",
+    "report_lines",
+    "run_twin",
+]
