@@ -136,17 +136,14 @@ class _Sources:
     ) -> tuple[np.ndarray, float] | None:
         """(covariance at the part's origin [m²], the turn's variance [rad²]) of its
         rigid-body location, None when nothing locates it."""
-        if part not in self.rigid:
-            return (
-                None
-                if part not in self.located
-                else self._location(part, {"frame": part}, noise, T_m_e, x_m)
-            )
-        return self._location(part, self.rigid[part], noise, T_m_e, x_m)
+        if part in self.rigid:
+            return self._location(self.rigid[part], noise, T_m_e, x_m)
+        if part in self.located:  # by an earlier run: the stage's default design
+            return self._location({"frame": part}, noise, T_m_e, x_m)
+        return None
 
     def _location(
         self,
-        part: str,
         options: Mapping[str, Any],
         noise: Repeatability,
         T_m_e: np.ndarray,
