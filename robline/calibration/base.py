@@ -50,11 +50,24 @@ class Correction:
 
 
 @dataclass
+class RobotClock:
+    """The robot time a stage's check plans [s]: every joint move it plans, the touches at
+    the nominal surface, each repeat, added up (`StageContext.clock`)."""
+
+    seconds: float = 0.0
+
+    def add(self, seconds: float) -> None:
+        """Count `seconds` [s] more of planned robot time."""
+        self.seconds += float(seconds)
+
+
+@dataclass
 class StageContext:
     """What a stage may use: the database, the cell's robot (models, IK), the controller to
     measure with (None while only checking), the joints the robot is at [rad | m],
-    `check_path` (None: the caller checks no collisions) and `progress` (None: nobody is
-    told of each move; the CLI shows a bar on a terminal)."""
+    `check_path` (None: the caller checks no collisions), `progress` (None: nobody is
+    told of each move; the CLI shows a bar on a terminal) and `clock` (None: a check that
+    does not time the stage; else its planned robot time is added to it)."""
 
     db: CellDatabase
     robot: CellRobot
@@ -62,6 +75,7 @@ class StageContext:
     q: np.ndarray
     check_path: PathCheck | None = None
     progress: Progress | None = None
+    clock: RobotClock | None = None
 
     def running(self, stage: str) -> Controller:
         """The controller to run `stage` on; CalibrationError while only checking."""
@@ -132,6 +146,7 @@ __all__ = [
     "Correction",
     "PathCheck",
     "Progress",
+    "RobotClock",
     "StageContext",
     "apply_correction",
 ]

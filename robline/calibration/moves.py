@@ -51,8 +51,9 @@ def check_chain(
 ) -> None:
     """Plan the joint moves from `q0` (default `context.q`) through `chain` ((joints, what)
     in order) and check each for collisions with `context.check_path`, before anything
-    moves."""
-    if context.check_path is None:
+    moves; each move's duration is added to `context.clock` when there is one."""
+    check, clock = context.check_path, getattr(context, "clock", None)
+    if check is None and clock is None:
         return
     q = np.asarray(context.q if q0 is None else q0, dtype=float)
     for goal, what in chain:
@@ -60,8 +61,59 @@ def check_chain(
             traj = plan_joint_move(q, goal, context.robot.robot.limits, scale)
         except RoblineError as exc:
             raise CalibrationError(f"the move to {what} cannot be planned: {exc}") from exc
-        context.check_path(traj.q, f"the move to {what}")
+        if check is not None:
+            check(traj.q, f"the move to {what}")
+        if clock is not None:
+            clock.add(traj.duration)
         q = np.asarray(goal, dtype=float)
+
+
+def count_chain(
+    context: Any, chain: list[tuple[np.ndarray, str]], scale: float, q0: np.ndarray, times: int
+) -> None:
+    """Add to `context.clock` (if any) the planned time of `chain` run `times` more times
+    from `q0` [rad | m] (a stage's repeats: the same moves again, checked once)."""
+    clock = getattr(context, "clock", None)
+    if clock is None or times <= 0:
+        return
+    q, total = np.asarray(q0, dtype=float), 0.0
+    for goal, what in chain:
+        try:
+            total += plan_joint_move(q, goal, context.robot.robot.limits, scale).duration
+        except RoblineError as exc:
+            raise CalibrationError(f"the move to {what} cannot be planned: {exc}") from exc
+        q = np.asarray(goal, dtype=float)
+    clock.add(times * total)
+
+
+def count_touch(
+    context: Any,
+    tool: str,
+    T_top: np.ndarray,
+    T_bottom: np.ndarray,
+    q_top: np.ndarray,
+    speed: float,
+    scale: float,
+    times: int = 1,
+) -> None:
+    """Add to `context.clock` (if any) `times` guarded moves of `tool` from `T_top` down
+    towards `T_bottom` at `speed` [m/s], each tripping at the nominal surface (the
+    clearance of `touch_depths` below the start), and the joint move back to `q_top`."""
+    clock = getattr(context, "clock", None)
+    if clock is None or times <= 0:
+        return
+    robot = context.robot
+    clearance, overtravel = touch_depths(robot)
+    try:
+        line = plan_line_move(
+            robot.solver, T_top, T_bottom, robot.T_e_tcf(tool), q_top, robot.robot.limits, speed
+        )
+    except RoblineError as exc:
+        raise CalibrationError(f"a touch-off of {tool!r} cannot be planned: {exc}") from exc
+    share = clearance / (clearance + overtravel)
+    k = min(len(line.q) - 1, round(share * (len(line.q) - 1)))
+    back = plan_joint_move(line.q[k], q_top, robot.robot.limits, scale).duration
+    clock.add(times * (share * line.duration + back))
 
 
 def lifted_route(
@@ -81,11 +133,16 @@ def lifted_route(
     beside the one at work skims a tall part at its working height); `lift_ik(T, seed,
     what)` solves a lifted pose (`lift_ik_to` the one above `T_to`, when `q_to` holds
     another tool at `T_to`). A route that still collides is a CalibrationError naming it."""
-    check = context.check_path
+    check, clock = context.check_path, getattr(context, "clock", None)
     if check is None:
+        if clock is not None:
+            clock.add(plan_joint_move(q, q_to, context.robot.robot.limits, scale).duration)
         return ()
     try:
-        check(plan_joint_move(q, q_to, context.robot.robot.limits, scale).q, f"the move to {what}")
+        direct = plan_joint_move(q, q_to, context.robot.robot.limits, scale)
+        check(direct.q, f"the move to {what}")
+        if clock is not None:
+            clock.add(direct.duration)
         return ()
     except RoblineError:
         up = (
@@ -286,6 +343,8 @@ __all__ = [
     "angle_of",
     "check_chain",
     "check_turn",
+    "count_chain",
+    "count_touch",
     "extra_turns",
     "flange_height",
     "go_to_start",

@@ -26,6 +26,56 @@ from robline.geometry.se3 import matrix_to_rpy
 TO_MM, TO_DEG = 1e3, 180.0 / math.pi  #: SI -> mm, rad -> deg (robline.geometry.MM is 1e-3)
 
 
+def calibration_lines(plan: Any, design: Any = None) -> list[str]:
+    """`robline check`'s table of the calibrate steps with their planned robot time (the
+    stage's moves timed at the database's cell: `robline.calibration.base.RobotClock`),
+    what a design filled in (`robline.predict.design.Design`), and the goals it served."""
+    from robline.task.steps import Calibrate
+
+    filled = {} if design is None else {d.index: d.options for d in design.steps}
+    rows, total = [], 0.0
+    for sp in plan.steps:
+        step = sp.planned.step
+        if not isinstance(step, Calibrate):
+            continue
+        o = step.options
+        subject = o.get("frame") or o.get("region") or o.get("tool") or ""
+        fill = filled.get(sp.planned.index + 1)
+        shown = "" if not fill else ", ".join(f"{k} {v}" for k, v in fill.items())
+        rows.append([str(sp.planned.index + 1), step.stage, str(subject), f"{sp.duration:.2f}"])
+        if design is not None:
+            rows[-1].append(shown or "-")
+        total += sp.duration
+    if not rows:
+        return []
+    heads = ["step", "stage", "of", "planned [s]"] + (["designed"] if design else [])
+    lines = [
+        (
+            "calibration (each stage's moves planned at the database's cell; a stage that "
+            "adapts to what it measures moves a little differently):"
+        ),
+        table(heads, rows, right=[0, 3]),
+        f"calibration {total:.2f} s of the planned cycle time {plan.duration:.2f} s",
+    ]
+    if design is not None:
+        held = [g for g in design.parts if g.held_by_ceiling]
+        lines.append(
+            f"designed for a predicted yield of {100 * design.target:.2f} % per part"
+            + (
+                ": "
+                + "; ".join(
+                    f"{g.part} at most {100 * g.ceiling:.2f} % with any calibration (the "
+                    f"pick and place), designed for {100 * g.goal:.2f} %"
+                    for g in held
+                )
+                if held
+                else ""
+            )
+            + ("" if design.reached else "; NOT reached by the densest design tried")
+        )
+    return lines
+
+
 def prediction_lines(predictions: Sequence[Any], min_yield: float | None = None) -> list[str]:
     """`robline check`'s table of predicted placements (`robline.predict.PartPrediction`)
     and its go / no-go line."""

@@ -34,6 +34,7 @@ from robline.trajectory.timeline import resample
 from robline.trajectory.types import SAMPLE_DT
 
 if TYPE_CHECKING:  # the scoring's records, for the annotations only
+    from robline.predict.design import Design
     from robline.predict.placements import PartPrediction
     from robline.sim import Placement, TargetDeviation
 
@@ -259,10 +260,10 @@ def _check_plan(args: argparse.Namespace) -> int:
         job = Job(script, db)
         t0 = time.perf_counter()
         q0 = start_joints(job)
+        job, design = designed(job, q0)
         plan = job.plan(q0)
         elapsed = time.perf_counter() - t0
         predictions = _predictions(job, plan, q0) if plan.ok else []
-    n_cal = sum(isinstance(step, Calibrate) for step in script.steps)
     if args.json:
         print(
             json.dumps(
@@ -271,7 +272,8 @@ def _check_plan(args: argparse.Namespace) -> int:
                     "ok": plan.ok,
                     "errors": [str(e) for e in plan.errors],
                     "planned_cycle_time_s": plan.duration,
-                    "calibrate_steps_not_timed": n_cal,
+                    "calibration_time_s": calibration_time(plan),
+                    "calibration": calibration_json(plan, design),
                     "planning_time_s": elapsed,
                     "profile_s": plan.profile,
                     "targets": [
@@ -300,16 +302,10 @@ def _check_plan(args: argparse.Namespace) -> int:
         print(f"{args.task}: {len(plan.errors)} problem(s); nothing would move", file=sys.stderr)
         return 2
     if not args.json:
-        untimed = (
-            f" (without its {n_cal} calibrate step(s): a stage's moves are planned when it "
-            "runs, from what it measures; `robline run` reports the whole robot time)"
-            if n_cal
-            else ""
-        )
-        print(
-            f"{args.task}: ok against {note}: {_plan_summary(plan)}{untimed}; checked in "
-            f"{elapsed * 1e3:.0f} ms"
-        )
+        print(f"{args.task}: ok against {note}: {_plan_summary(plan)}; checked in {elapsed:.2f} s")
+        cal = reports.calibration_lines(plan, design)
+        if cal:
+            print("\n" + "\n".join(cal))
         if predictions:
             print("\n" + "\n".join(reports.prediction_lines(predictions, min_yield)))
     low = [p for p in predictions if min_yield is not None and (p.p_within or 0.0) < min_yield]
@@ -334,6 +330,36 @@ def _fraction(text: str) -> float:
     if not 0.0 <= value <= 1.0:
         raise RoblineError(f"--min-yield is a yield like 99.5% or 0.995, found {text!r}")
     return value
+
+
+def designed(job: Job, q0: Any) -> tuple[Job, Design | None]:
+    """`job` with its `target_yield` calibrate steps designed (`robline.predict.design`)."""
+    if not any(isinstance(s, Calibrate) and s.target_yield for s in job.script.steps):
+        return job, None
+    from robline.predict.design import designed_job
+
+    return designed_job(job, q0)
+
+
+def calibration_time(plan: Plan) -> float:
+    """The planned robot time of a plan's calibrate steps [s]."""
+    return sum(sp.duration for sp in plan.steps if isinstance(sp.planned.step, Calibrate))
+
+
+def calibration_json(plan: Plan, design: Design | None) -> list[dict[str, Any]]:
+    """Each calibrate step's planned robot time, and what a design filled in."""
+    filled = {} if design is None else {d.index: d.options for d in design.steps}
+    return [
+        {
+            "step": sp.planned.index + 1,
+            "stage": sp.planned.step.stage,
+            "options": plain_json(sp.planned.step.options),
+            "designed": filled.get(sp.planned.index + 1),
+            "planned_s": sp.duration,
+        }
+        for sp in plan.steps
+        if isinstance(sp.planned.step, Calibrate)
+    ]
 
 
 def _predictions(job: Job, plan: Plan, q0: Any) -> list[PartPrediction]:
@@ -415,6 +441,7 @@ def _run(args: argparse.Namespace) -> int:
         same_cell(db.spec(), sim)
         job = Job(script, db)
         q0 = start_joints(job)
+        job, _ = designed(job, q0)  # `target_yield` steps designed before anything moves
         cell = VirtualCell.from_file(sim, seed=args.seed, q0=q0)
         args.seed = cell.seed
         print(

@@ -269,6 +269,7 @@ def predicted_placements(script: TaskScript, spec: CellSpec) -> list[PartPredict
     """The task's placements predicted before anything moves, on a fresh database of its
     cell (what `robline check` prints); none if the task does not check there."""
     from robline.cell.db import CellDatabase
+    from robline.cli.run import designed
     from robline.job.runner import Job, start_joints
     from robline.predict.placements import predict_placements
 
@@ -278,6 +279,7 @@ def predicted_placements(script: TaskScript, spec: CellSpec) -> list[PartPredict
     ):
         job = Job(script, db)
         q0 = start_joints(job)
+        job, _ = designed(job, q0)  # the cells' design, made the same way
         plan = job.plan(q0)
         return predict_placements(job, plan, q0) if plan.ok else []
 

@@ -18,6 +18,8 @@ import time
 import traceback
 from dataclasses import dataclass, field, replace
 
+import numpy as np
+
 from robline.cell.db import CellDatabase
 from robline.cell.loader import CellFile
 from robline.cli.run import checked_cell
@@ -82,6 +84,7 @@ class CellRecord:
 
 _SCRIPTS: dict[tuple[str, bool, str | None], TaskScript] = {}
 _CELLS: dict[str, CellFile] = {}
+_DESIGNED: dict[tuple[str, str | None], TaskScript] = {}
 
 
 def script_of(task: str, way: str, cell: str | None = None) -> TaskScript:
@@ -99,6 +102,18 @@ def script_of(task: str, way: str, cell: str | None = None) -> TaskScript:
             script = replace(script, cell=cell, db=None)
         _SCRIPTS[key] = script
     return _SCRIPTS[key]
+
+
+def _designed(item: CellRun, job: Job, q0: np.ndarray) -> TaskScript:
+    """The task with its `target_yield` steps designed (`robline.predict.design`), once per
+    process: a design depends on the fresh database of the cell file alone, the same for
+    every cell."""
+    key = (item.task, item.sim)
+    if key not in _DESIGNED:
+        from robline.predict.design import designed_job
+
+        _DESIGNED[key] = designed_job(job, q0)[0].script
+    return _DESIGNED[key]
 
 
 def cell_file(path: str) -> CellFile:
@@ -136,7 +151,12 @@ def _run(item: CellRun) -> CellRecord:
         ) as db,
     ):
         job = Job(script, db)
-        cell = VirtualCell.from_file(sim, seed=item.seed, q0=start_joints(job))
+        q0 = start_joints(job)
+        if item.way == "on" and any(
+            isinstance(s, Calibrate) and s.target_yield for s in script.steps
+        ):
+            job = Job(_designed(item, job, q0), db)
+        cell = VirtualCell.from_file(sim, seed=item.seed, q0=q0)
         if item.way == "oracle":
             if item.noise_free:
                 cell.truth.noise = (0.0, 0.0)
@@ -161,8 +181,8 @@ def _run(item: CellRun) -> CellRecord:
         for p in placements
         if p.part in placed
     ]
-    calibration = sum(
-        r.executed_s for r in result.steps if isinstance(script.steps[r.index], Calibrate)
+    calibration = sum(  # the job's steps: `calibrate: auto` expanded
+        r.executed_s for r in result.steps if isinstance(job.script.steps[r.index], Calibrate)
     )
     executed = sum(r.executed_s for r in result.steps)
     return CellRecord(item.way, item.seed, status, reason, parts, calibration, executed)

@@ -20,7 +20,7 @@ import numpy as np
 
 from robline.calibration.auto import expand
 from robline.calibration.base import Progress as StageProgress
-from robline.calibration.base import StageContext, apply_correction
+from robline.calibration.base import RobotClock, StageContext, apply_correction
 from robline.calibration.registry import get_stage
 from robline.calibration.results import StageResult
 from robline.cell.db import CellDatabase
@@ -47,16 +47,22 @@ MAX_CONTACT_DEPTH = 0.5e-3
 
 @dataclass
 class Timed:
-    """A planned item and, for a motion, its timed trajectory."""
+    """A planned item and, for a motion, its timed trajectory; for a calibration, the robot
+    time its stage plans (`robline.calibration.base.RobotClock`) [s]."""
 
     item: Motion | Action
     trajectory: JointTrajectory | None = None
+    robot_time: float | None = None
+    #: a calibration's start: the joints its stage's moves leave from [rad | m]
+    q_from: np.ndarray | None = None
 
     @property
     def duration(self) -> float:
-        """Planned time [s] (a wait counts its seconds)."""
+        """Planned time [s] (a wait counts its seconds, a calibration its stage's moves)."""
         if self.trajectory is not None:
             return self.trajectory.duration
+        if self.robot_time is not None:
+            return self.robot_time
         return self.item.seconds if isinstance(self.item, Action) else 0.0
 
 
@@ -258,14 +264,19 @@ class Job:
                     q = traj.goal
                     timed.append(Timed(item, traj))
                 else:
+                    clock = None
                     if item.kind == "calibrate":
+                        clock = RobotClock()
                         context = StageContext(
-                            self.db, self.robot, None, q, self._path_checker(world)
+                            self.db, self.robot, None, q, self._path_checker(world), clock=clock
                         )
                         end = get_stage(item.stage or "").check(item.options, context)
                         q = q if end is None else np.asarray(end, dtype=float)
                     self._track(world, item, after)
-                    timed.append(Timed(item))
+                    if clock is None:
+                        timed.append(Timed(item))
+                    else:
+                        timed.append(Timed(item, robot_time=clock.seconds, q_from=context.q))
             except RoblineError as exc:
                 if isinstance(exc, PlanError) and exc.mark is not None:
                     raise

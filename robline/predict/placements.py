@@ -49,7 +49,14 @@ from robline.predict.noise import Repeatability, plane_covariance
 from robline.predict.yields import within_circle
 from robline.task import steps as st
 
-__all__ = ["HARMONIC_PARAMETERS", "PartPrediction", "Term", "predict_placements"]
+__all__ = [
+    "HARMONIC_PARAMETERS",
+    "PartPrediction",
+    "Predictor",
+    "Term",
+    "predict_placements",
+    "region_of",
+]
 
 #: a map's parameters when the task's map is yet to be chosen: the harmonic SCARA map's
 #: six (`robline.compensation.model`, eq. 5)
@@ -120,6 +127,12 @@ class _Sources:
                 self.rigid[str(s.options.get("frame"))] = dict(s.options)
             elif isinstance(s, st.Calibrate) and s.stage == "local_map":
                 self.maps[str(s.options.get("region"))] = dict(s.options)
+        #: a design's looks per located part and sweeps per mapped region, in place of the
+        #: task's (`robline.predict.design`; math.inf: the term left out, the ceiling)
+        self.looks: dict[str, float] = {}
+        self.repeats: dict[str, float] = {}
+        self._setups: dict[str, Any] = {}
+        self._in_focus: dict[tuple[str, float], tuple[int, np.ndarray]] = {}
         self.done: dict[str, LocalMapResult] = {}
         self.located: set[str] = set()
         for rev in db.history():
@@ -137,21 +150,25 @@ class _Sources:
         """(covariance at the part's origin [m²], the turn's variance [rad²]) of its
         rigid-body location, None when nothing locates it."""
         if part in self.rigid:
-            return self._location(self.rigid[part], noise, T_m_e, x_m)
+            return self._location(part, self.rigid[part], noise, T_m_e, x_m)
         if part in self.located:  # by an earlier run: the stage's default design
-            return self._location({"frame": part}, noise, T_m_e, x_m)
+            return self._location(part, {"frame": part}, noise, T_m_e, x_m)
         return None
 
     def _location(
         self,
+        part: str,
         options: Mapping[str, Any],
         noise: Repeatability,
         T_m_e: np.ndarray,
         x_m: np.ndarray,
     ) -> tuple[np.ndarray, float]:
-        setup = plan_rigid(options, self.context)
+        if part not in self._setups:
+            self._setups[part] = plan_rigid(options, self.context)
+        setup = self._setups[part]
+        looks = self.looks.get(part, setup.looks)
         T_e_v = self.job.robot.T_e_tcf(setup.camera)
-        C_look = plane_covariance(noise, T_m_e[:3, :3] @ T_e_v[:3, 3]) / setup.looks
+        C_look = plane_covariance(noise, T_m_e[:3, :3] @ T_e_v[:3, 3]) / looks
         f = np.array([self.db.resolve(BASE, ft.name)[:2, 3] for ft in setup.features])
         c = f.mean(axis=0)
         spread = float(np.sum((f - c) ** 2))
@@ -162,10 +179,11 @@ class _Sources:
     def map_error(self, region: str, noise: Repeatability, T_m_e: np.ndarray) -> np.ndarray | None:
         """The map's prediction error covariance at a pose in `region` [m²], None: no map."""
         if region in self.maps:
-            setup = plan_map(self.maps[region], self.context)
-            n = sum(1 for k in setup.looks if k.depth == 0.0)
+            repeats = self.repeats.get(region)
+            if repeats == math.inf:
+                return np.zeros((2, 2))
+            n, T_e_v = self.map_looks(region, repeats)
             p = HARMONIC_PARAMETERS
-            T_e_v = setup.T_e_v
         elif region in self.done:
             r = self.done[region]
             n = sum(1 for k in r.readings if k.depth == 0.0)
@@ -176,8 +194,21 @@ class _Sources:
         C_look = plane_covariance(noise, T_m_e[:3, :3] @ T_e_v[:3, 3])
         return C_look * p / max(n, 1)
 
+    def map_looks(self, region: str, repeats: float | None) -> tuple[int, np.ndarray]:
+        """The in-focus looks of the task's map of `region` with `repeats` sweeps (None: as
+        the task writes it), and its camera's TCF in the flange [m]."""
+        options = dict(self.maps[region])
+        if repeats is not None:
+            options["repeats"] = int(repeats)
+        key = (region, float(options.get("repeats", 0)))
+        if key not in self._in_focus:
+            setup = plan_map(options, self.context, design_check=False)
+            self._in_focus[key] = (sum(1 for k in setup.looks if k.depth == 0.0), setup.T_e_v)
+        return self._in_focus[key]
 
-def _region_of(db: CellDatabase, name: str) -> str | None:
+
+def region_of(db: CellDatabase, name: str) -> str | None:
+    """The region frame `name` lies in (its nearest ancestor of kind region), or None."""
     spec = db.spec()
     f = spec.frames.get(name)
     while f is not None:
@@ -187,17 +218,49 @@ def _region_of(db: CellDatabase, name: str) -> str | None:
     return None
 
 
-def predict_placements(job: Job, plan: Plan, q0: np.ndarray) -> list[PartPrediction]:
-    """Every place step of a checked plan, predicted (module docstring)."""
-    if not plan.ok:
-        raise RoblineError("a placement is predicted from a plan that checked")
-    db, robot = job.db, job.robot
-    spec = db.spec()
-    noise = Repeatability.stated(spec.robot.repeatability)
-    accuracy = spec.robot.pose_accuracy
-    sources = _Sources(job, db, q0)
+@dataclass(frozen=True)
+class _Placement:
+    """A place step's part as the plan carries it: the step (1-based), the step, its
+    pick, and the flange where the part is let go [m]."""
+
+    index: int
+    step: st.Place
+    pick: _Pick
+    T_m_e: np.ndarray
+    hole: str
+    T_m_hole: np.ndarray
+    tolerance: Mapping[str, Any]
+    region: str | None
+
+
+class Predictor:
+    """A checked plan's placements, predicted again under other designs of its calibration
+    (`sources.looks`, `sources.repeats`; `robline.predict.design`)."""
+
+    def __init__(self, job: Job, plan: Plan, q0: np.ndarray) -> None:
+        if not plan.ok:
+            raise RoblineError("a placement is predicted from a plan that checked")
+        self.job, self.db = job, job.db
+        spec = self.db.spec()
+        self.noise = Repeatability.stated(spec.robot.repeatability)
+        self.accuracy = spec.robot.pose_accuracy
+        self.sources = _Sources(job, self.db, q0)
+        self.placements = _placements(job, plan)
+
+    def predict(self, parts: set[str] | None = None, radius: bool = True) -> list[PartPrediction]:
+        """Every placement (of `parts`, None: all) under the design `sources` holds now;
+        `radius` False leaves r95 out (nan: a design's search needs only the yield)."""
+        return [
+            _one(p, self.noise, self.accuracy, self.sources, radius)
+            for p in self.placements
+            if parts is None or p.pick.part in parts
+        ]
+
+
+def _placements(job: Job, plan: Plan) -> list[_Placement]:
+    robot, db = job.robot, job.db
     picks: dict[str, _Pick] = {}
-    out: list[PartPrediction] = []
+    out: list[_Placement] = []
     for sp in plan.steps:
         last: Motion | None = None
         for item in sp.planned.items:
@@ -214,33 +277,35 @@ def predict_placements(job: Job, plan: Plan, q0: np.ndarray) -> list[PartPredict
                 and item.part in picks
                 and isinstance(sp.planned.step, st.Place)
             ):
+                at = sp.planned.step.at
                 out.append(
-                    _one(
+                    _Placement(
                         sp.planned.index + 1,
                         sp.planned.step,
                         picks.pop(item.part),
                         T_m_e,
-                        noise,
-                        accuracy,
-                        sources,
-                        db,
+                        db.frame(at).name,
+                        db.resolve(BASE, at),
+                        db.frame(at).attrs.get("tolerance") or {},
+                        region_of(db, at),
                     )
                 )
     return out
 
 
+def predict_placements(job: Job, plan: Plan, q0: np.ndarray) -> list[PartPrediction]:
+    """Every place step of a checked plan, predicted (module docstring)."""
+    return Predictor(job, plan, q0).predict()
+
+
 def _one(
-    index: int,
-    step: st.Place,
-    pick: _Pick,
-    T_m_e: np.ndarray,
+    pl: _Placement,
     noise: Repeatability,
     accuracy: float | None,
     sources: _Sources,
-    db: CellDatabase,
+    radius: bool = True,
 ) -> PartPrediction:
-    hole = db.frame(step.at).name
-    T_m_hole = db.resolve(BASE, step.at)
+    pick, T_m_e, T_m_hole, hole = pl.pick, pl.T_m_e, pl.T_m_hole, pl.hole
     turn = _yaw(T_m_e) - _yaw(pick.T_m_e)
     R = _rot2(turn)
     C_pick = plane_covariance(noise, pick.p_part - pick.T_m_e[:3, 3])
@@ -259,8 +324,7 @@ def _one(
         terms.append(("part unmeasured", unmeasured))
     else:
         why = f"{pick.part} is not located and the cell states no pose accuracy"
-    region = _region_of(db, step.at)
-    C_map = sources.map_error(region, noise, T_m_e) if region else None
+    C_map = sources.map_error(pl.region, noise, T_m_e) if pl.region else None
     if C_map is not None:
         terms.append(("map", C_map))
     elif unmeasured is not None:
@@ -270,8 +334,7 @@ def _one(
     R_h = T_m_hole[:2, :2].T  # base plane -> the hole's axes
     hole_terms = [Term(name, R_h @ C @ R_h.T) for name, C in terms]
     C = sum((t.covariance for t in hole_terms), np.zeros((2, 2)))
-    tol = db.frame(step.at).attrs.get("tolerance") or {}
-    tol_p, tol_a = tol.get("position"), tol.get("orientation")
+    tol_p, tol_a = pl.tolerance.get("position"), pl.tolerance.get("orientation")
     if loc is None and tol_a is not None and not why:
         why = f"{pick.part}'s turn as delivered is not measured (no rigid_body locates it)"
     p_within = None
@@ -286,12 +349,12 @@ def _one(
     return PartPrediction(
         pick.part,
         hole,
-        index,
+        pl.index,
         None if tol_p is None else float(tol_p),
         None if tol_a is None else float(tol_a),
         float(math.sqrt(C[0, 0])),
         float(math.sqrt(C[1, 1])),
-        _radius(C, 0.95),
+        _radius(C, 0.95) if radius else math.nan,
         math.sqrt(var_angle),
         p_within,
         hole_terms,

@@ -457,7 +457,10 @@ class _TaskParser:
             self.p.add(a.mark, "calibrate is missing required key 'stage'")
             return None
         stage = self.value(a, "stage", v.name, "calibrate.stage")
-        options = {k: plain(x) for k, x in a.items() if k != "stage"}
+        target = self.value(a, "target_yield", v.target_yield, "calibrate.target_yield")
+        if "target_yield" in a and target is None:
+            return None
+        options = {k: plain(x) for k, x in a.items() if k not in ("stage", "target_yield")}
         if any(not isinstance(k, str) for k in options):
             self.p.add(a.mark, "calibrate: option names must be names")
             return None
@@ -474,7 +477,13 @@ class _TaskParser:
         return (
             None
             if stage is None
-            else Calibrate(key_mark, stage=stage, options=options, marks=dict(a.value_marks))
+            else Calibrate(
+                key_mark,
+                stage=stage,
+                options=options,
+                marks=dict(a.value_marks),
+                target_yield=target,
+            )
         )
 
 

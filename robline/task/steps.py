@@ -189,10 +189,13 @@ class Vacuum(Step):
 
 @dataclass(frozen=True)
 class Calibrate(Step):
-    """Run a calibration stage; its correction is applied to the database before later steps."""
+    """Run a calibration stage; its correction is applied to the database before later steps.
+    `target_yield` (a fraction): its design (looks, repeats, speed) is chosen to reach that
+    predicted yield at the least robot time (`robline.predict.design`); None: as written."""
 
     stage: str
     options: dict[str, Any] = field(default_factory=dict)
+    target_yield: float | None = None
 
 
 @dataclass(frozen=True)

@@ -183,6 +183,29 @@ def percent(value: Any, mark: SourceMark, what: str) -> float:
     return fraction
 
 
+#: the predicted yields a designed calibration may aim at (`target_yield`) [-]
+TARGET_YIELD = (0.5, 0.99999)
+
+
+def target_yield(value: Any, mark: SourceMark, what: str) -> float:
+    """A predicted yield to design a calibration for: '99.5%' (or 0.995) as a fraction."""
+    m = _PERCENT.match(value) if isinstance(value, str) else None
+    if m is not None:
+        fraction = float(m.group(1)) / 100.0
+    elif isinstance(value, (int, float)) and not isinstance(value, bool):
+        fraction = float(value)
+    else:
+        raise bad(mark, f"{what} is a yield such as '99.5%', found {type_name(value)}")
+    lo, hi = TARGET_YIELD
+    if not lo <= fraction <= hi:
+        raise bad(
+            mark,
+            f"{what} must lie in [{100 * lo:g}%, {100 * hi:g}%] (a yield, not a percent of "
+            f"anything else), found {value!r}",
+        )
+    return fraction
+
+
 def line_speed(value: Any, mark: SourceMark, what: str) -> float:
     """A TCF speed [m/s]: a bare number in mm/s, or '20 mm/s'."""
     if isinstance(value, str) and _PERCENT.match(value):

@@ -126,8 +126,9 @@ def checked(
     speed: float,
 ) -> list[Look]:
     """The looks, every move of the stage collision-checked (`context.check_path`; none:
-    the looks as they are), each with the `route` to it."""
-    if context.check_path is None:
+    the looks as they are), each with the `route` to it; every move timed on
+    `context.clock` when there is one."""
+    if context.check_path is None and context.clock is None:
         return looks
     check_chain(context, [(q_approach, f"the approach above {looks[0].feature!r}")], speed)
     out: list[Look] = []

@@ -308,8 +308,12 @@ def shared_camera(context: StageContext, region: str, camera: str) -> SharedCame
     return None if best is None else best[1]
 
 
-def plan_map(options: Mapping[str, Any], context: StageContext) -> MapSetup:
-    """Check the options and plan every look (no motion); refuse what cannot work."""
+def plan_map(
+    options: Mapping[str, Any], context: StageContext, design_check: bool = True
+) -> MapSetup:
+    """Check the options and plan every look (no motion); refuse what cannot work.
+    `design_check` False: the looks are not scored for whether a model can be fitted
+    (a caller that only counts or times them; about a second of a check's time)."""
     opts = StageOptions(STAGE, options, OPTIONS)
     region, features, cam = _choose(opts, context)
     if not features:
@@ -461,7 +465,8 @@ def plan_map(options: Mapping[str, Any], context: StageContext) -> MapSetup:
         q_retract,
         skipped,
     )
-    _check_design(setup, robot)
+    if design_check:
+        _check_design(setup, robot)
     return setup
 
 

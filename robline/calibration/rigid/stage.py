@@ -31,7 +31,14 @@ from typing import Any
 import numpy as np
 
 from robline.calibration.base import CalibrationStage, Correction, StageContext
-from robline.calibration.moves import Mover, check_chain, guarded_touch, solve
+from robline.calibration.moves import (
+    Mover,
+    check_chain,
+    count_chain,
+    count_touch,
+    guarded_touch,
+    solve,
+)
 from robline.calibration.rigid.plan import (
     LOOK_LIFT,
     Feature,
@@ -56,8 +63,10 @@ class RigidBodyStage(CalibrationStage):
     name = "rigid_body"
 
     def check(self, options: Mapping[str, Any], context: StageContext) -> np.ndarray:
-        s = plan_rigid(options, context)
+        s = plan_rigid(options, dataclasses.replace(context, clock=None))  # timed below
         check_chain(context, moves_of(s), s.speed)
+        if context.clock is not None:
+            _count_looks(s, context)
         return s.q_retract
 
     def run(self, options: Mapping[str, Any], context: StageContext) -> Correction:
@@ -169,6 +178,28 @@ class RigidBodyStage(CalibrationStage):
         return rigid_correction(
             s, context, seen, mover.motion_time, time.perf_counter() - t_start, map_note
         )
+
+
+def _count_looks(s: RigidSetup, context: StageContext) -> None:
+    """Add to `context.clock` what `moves_of` leaves out: each feature's later looks (the
+    camera backed off `LOOK_LIFT` and back, `looks - 1` times) and its touch-off."""
+    robot = context.robot
+    for f in s.features:
+        if s.looks > 1:
+            T_up = lift(robot.fk_tcf(f.q_camera, s.camera), LOOK_LIFT)
+            q_up = solve(robot, T_up, s.camera, f.q_camera, f"the camera above {f.name!r}")
+            chain = [(q_up, f"the camera above {f.name!r}"), (f.q_camera, f.name)]
+            count_chain(context, chain, s.speed, f.q_camera, s.looks - 1)
+        if f.touch is not None:
+            count_touch(
+                context,
+                f.touch.tool,
+                f.touch.T_top,
+                f.touch.T_bottom,
+                f.touch.q_top,
+                s.touch_speed,
+                s.speed,
+            )
 
 
 def seen_through_map(

@@ -43,6 +43,8 @@ from robline.calibration.moves import (
     Mover,
     check_chain,
     check_turn,
+    count_chain,
+    count_touch,
     extra_turns,
     flange_height,
     guarded_touch,
@@ -345,6 +347,16 @@ class TabletTcfStage(CalibrationStage):
     def check(self, options: Mapping[str, Any], context: StageContext) -> np.ndarray:
         setup = plan_tablet(options, context)
         _check_moves(context, setup)
+        if setup.face_touch is not None:
+            f = setup.face_touch
+            count_touch(
+                context, setup.probe, f.T_top, f.T_bottom, f.q_top, TOUCH_SPEED, setup.speed
+            )
+        if setup.turn:  # the configurations again with the probe turned half a turn
+            chain = [(setup.q_approach, "the approach above the tablet")]
+            chain += [(c.q, f"configuration {c.role}") for c in setup.configs]
+            chain += [(setup.q_retract, "the retract above the tablet")]
+            count_chain(context, chain, setup.speed, setup.q_retract, 1)
         return setup.q_retract
 
     def run(self, options: Mapping[str, Any], context: StageContext) -> Correction:

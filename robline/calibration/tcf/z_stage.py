@@ -38,6 +38,7 @@ from robline.calibration.moves import (
     TOUCH_SPEED,
     Mover,
     check_chain,
+    count_touch,
     flange_height,
     guarded_touch,
     solve,
@@ -257,6 +258,10 @@ class TcfZStage(CalibrationStage):
     def check(self, options: Mapping[str, Any], context: StageContext) -> np.ndarray:
         s = plan_z(options, context)
         _check_moves(context, s)
+        if s.touch:  # the touch-offs, each tripping at the nominal surface
+            count_touch(
+                context, s.tool, s.T_top, s.T_bottom, s.q_top, s.touch_speed, s.speed, s.repeats
+            )
         return s.q_retract
 
     def run(self, options: Mapping[str, Any], context: StageContext) -> Correction:
