@@ -164,7 +164,7 @@ def _run(item: CellRun) -> CellRecord:
             job = OracleJob(script, db, cell.truth)
         result = job.run(cell)
         placements = placement_report(cell)
-    status, reason = _status(script, result)
+    status, reason = _status(job.script, result)  # `calibrate: auto` expanded
     placed = {s.part for s in script.steps if isinstance(s, Place)}
     parts = [
         PartResult(
