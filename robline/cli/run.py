@@ -302,7 +302,10 @@ def _check_plan(args: argparse.Namespace) -> int:
         print(f"{args.task}: {len(plan.errors)} problem(s); nothing would move", file=sys.stderr)
         return 2
     if not args.json:
-        print(f"{args.task}: ok against {note}: {_plan_summary(plan)}; checked in {elapsed:.2f} s")
+        print(
+            f"{args.task}: ok against {note}: {_plan_summary(plan)}; checked in "
+            f"{elapsed * 1e3:.0f} ms"
+        )
         cal = reports.calibration_lines(plan, design)
         if cal:
             print("\n" + "\n".join(cal))

@@ -47,15 +47,28 @@ from robline.plan.motion import Action
 from robline.predict.placements import PartPrediction, Predictor, region_of
 from robline.task import steps as st
 
-__all__ = ["LOOKS", "REPEATS", "SLACK", "SPEED", "TCF", "Design", "PartGoal", "StepDesign"]
+__all__ = [
+    "LOOKS",
+    "MEAN_SLACK",
+    "REPEATS",
+    "SLACK",
+    "SPEED",
+    "TCF",
+    "Design",
+    "PartGoal",
+    "StepDesign",
+]
 __all__ += ["design_calibration", "designed_job"]
 
 #: the looks per feature a designed rigid_body may take
 LOOKS = (1, 2, 3, 4, 5, 6, 8, 10, 12, 16)
 #: the sweeps a designed local_map may take
 REPEATS = (1, 2, 3, 4, 5, 6, 8)
-#: how far below its ceiling a part's goal may lie when the target is above it [-]
+#: how far below its ceiling a part's goal may lie when the target is above it [-] (what
+#: the issue allows the calibrated job against the oracle)
 SLACK = 5e-3
+#: how far below their mean ceiling the placements' mean may be asked to lie [-]
+MEAN_SLACK = 1e-3
 #: a designed stage's speed, of the joint limits
 SPEED = "100%"
 #: the TCF stages' design: their error does not reach a placement (module docstring)
@@ -192,6 +205,8 @@ def design_calibration(job: Job, plan: Plan, q0: np.ndarray) -> Design:
         src.repeats[r] = math.inf
     ceiling = {p.part: p.p_within for p in predictor.predict(set(target), radius=False)}
     goal = {part: min(t, (ceiling[part] or 0.0) - SLACK) for part, t in target.items()}
+    top = max(target.values(), default=0.0)
+    goal_all = min(top, sum((ceiling[p] or 0.0) for p in goal) / max(len(goal), 1) - MEAN_SLACK)
 
     def looks_for(part: str) -> int | None:
         """The fewest looks reaching the part's goal under the sweeps set now."""
@@ -214,8 +229,9 @@ def design_calibration(job: Job, plan: Plan, q0: np.ndarray) -> Design:
         else:
             for p in free_looks:
                 src.looks[p] = chosen[p]
+            _raise_mean(predictor, chosen, goal_all, set(goal), timer, rigid, designed)
             now = predictor.predict(set(goal), radius=False)
-            if all(_yield(now, p) >= g for p, g in goal.items()):
+            if all(_yield(now, p) >= g for p, g in goal.items()) and _mean(now) >= goal_all:
                 cost = sum(
                     _rigid_time(timer, rigid[p], designed[rigid[p]], chosen[p]) for p in free_looks
                 )
@@ -257,6 +273,47 @@ def design_calibration(job: Job, plan: Plan, q0: np.ndarray) -> Design:
     script = dataclasses.replace(job.script, steps=tuple(new_steps))
     first = next(iter(designed.values()))
     return Design(first.target_yield or 0.0, script, tuple(out), parts, reached)
+
+
+def _raise_mean(
+    predictor: Predictor,
+    chosen: dict[str, int],
+    goal_all: float,
+    parts: set[str],
+    timer: _Timer,
+    rigid: dict[str, int],
+    designed: dict[int, st.Calibrate],
+) -> None:
+    """More looks where they buy the most predicted yield per second, until the job's
+    placements reach `goal_all` on average (or every part has the most looks); `chosen`
+    and the predictor's looks are raised in place."""
+    src = predictor.sources
+
+    def seconds(p: str, n: int) -> float:
+        return _rigid_time(timer, rigid[p], designed[rigid[p]], n)
+
+    while _mean(predictor.predict(parts, radius=False)) < goal_all:
+        gains = []
+        for p, n in chosen.items():
+            if n == LOOKS[-1]:
+                continue
+            nxt = LOOKS[LOOKS.index(n) + 1]
+            now = _yield(predictor.predict({p}, radius=False), p)
+            src.looks[p] = nxt
+            gain = _yield(predictor.predict({p}, radius=False), p) - now
+            src.looks[p] = n
+            gains.append((gain / max(seconds(p, nxt) - seconds(p, n), 1e-6), p, nxt))
+        if not gains:
+            return
+        _, p, nxt = max(gains)
+        chosen[p] = nxt
+        src.looks[p] = nxt
+
+
+def _mean(predictions: list[PartPrediction]) -> float:
+    """The placements' mean predicted yield (0 for one not predicted)."""
+    ys = [p.p_within if p.p_within is not None else 0.0 for p in predictions]
+    return sum(ys) / len(ys) if ys else 1.0
 
 
 def _yield(predictions: list[PartPrediction], part: str) -> float:
