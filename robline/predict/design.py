@@ -15,10 +15,13 @@ prediction of `robline.predict.placements`:
   difference between the camera's and the cup's configurations, which the model does not
   carry, so it is measured as densely as the holes'. The sweeps are chosen over `REPEATS`
   for the least planned robot time of the maps and the locations together.
-- **tcf_z, camera_tcf, tablet_tcf**: a TCF's error does not reach a placement (a part
-  held rigidly is let go where it was taken relative to the TCF the database holds, and
-  the camera's TCF error is the local map's to absorb, its lever), so they take `TCF`:
-  the fewest repeats whose scatter the stage's gates still check, and few extras.
+- **tcf_z, tablet_tcf**: the cup's TCF error does not reach a placement (a part held
+  rigidly is let go where it was taken relative to the TCF the database holds), so they
+  take `TCF`: the fewest repeats whose scatter the stage's gates still check, few extras.
+- **camera_tcf** keeps its repeats and extras: the camera's TCF error reaches every
+  location, only partly absorbed by the local map's lever, a term the model does not
+  carry (on seeds 300-329, its 3 repeats and 12 extras put the cylinder's sigma at
+  0.0171 / 0.0154 mm against 0.0118 / 0.0114 with its default 10 and 45).
 - **speed**: every designed stage moves at `SPEED` of the joint limits: the stated
   repeatability is the robot's at speed (ISO 9283 measures it at 100 %).
 
@@ -71,10 +74,10 @@ SLACK = 5e-3
 MEAN_SLACK = 1e-3
 #: a designed stage's speed, of the joint limits
 SPEED = "100%"
-#: the TCF stages' design: their error does not reach a placement (module docstring)
+#: the TCF stages' design (module docstring): the cup's error does not reach a placement
 TCF: dict[str, dict[str, Any]] = {
     "tcf_z": {"repeats": 3},
-    "camera_tcf": {"repeats": 3, "extra": 12},
+    "camera_tcf": {},
     "tablet_tcf": {"repeats": 3, "extra": 6},
 }
 

@@ -64,6 +64,8 @@ def test_the_designed_scara_job_meets_its_goals_in_its_budget(designed) -> None:
         assert s.options["speed"] == "100%"
         for k, v in TCF.get(s.stage, {}).items():
             assert s.options[k] == v
+    camera = next(s for s in design.steps if s.stage == "camera_tcf")
+    assert set(camera.options) == {"speed"}  # its error reaches the locations: kept
     # the designed script is the one the job holds, designed once: nothing asks again
     steps = [s for s in job.script.steps if isinstance(s, st.Calibrate)]
     assert all(s.target_yield is None for s in steps)
