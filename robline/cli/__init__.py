@@ -48,16 +48,18 @@ Lengths on the command line are in mm, angles in deg.
 """
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of every robline command."""
-    from robline.cli import calibrate as cli_calibrate
-    from robline.cli import db as cli_db
-    from robline.cli import export as cli_export
-    from robline.cli import plot as cli_plot
-    from robline.cli import robot as cli_robot
-    from robline.cli import run as cli_run
-    from robline.cli import twin as cli_twin
-    from robline.cli import view as cli_view
+def _command_in(argv: Sequence[str]) -> str | None:
+    """The command `argv` asks for (its first word that is not an option), or None."""
+    return next((a for a in argv if not a.startswith("-")), None)
+
+
+def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
+    """The argument parser of every robline command; given `argv`, only the module of the
+    command it asks for is imported (`robline.cli.commands`), the others are listed by
+    their help: `robline --help` imports none of them."""
+    import importlib
+
+    from robline.cli.commands import COMMANDS, db_path
 
     parser = argparse.ArgumentParser(
         prog="robline",
@@ -70,20 +72,28 @@ def build_parser() -> argparse.ArgumentParser:
         "-v", "--verbose", action="count", default=0, help="log more (-v info, -vv debug)"
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    cli_run.add_commands(sub)
-    cli_calibrate.add_commands(sub)
-    cli_db.add_commands(sub)
-    cli_robot.add_commands(sub, cli_db.db_path)
-    cli_export.add_commands(sub)
-    cli_plot.add_commands(sub, cli_db.db_path)
-    cli_view.add_commands(sub, cli_db.db_path)
-    cli_twin.add_commands(sub)
+    asked = None if argv is None else _command_in(argv)
+    wanted = {m for m, _ in COMMANDS.values()} if argv is None else set()
+    if asked in COMMANDS:
+        wanted.add(COMMANDS[asked][0])
+    done: set[str] = set()
+    for name, (module, text) in COMMANDS.items():
+        if module not in wanted:
+            sub.add_parser(name, help=text, add_help=False)
+        elif module not in done:
+            done.add(module)
+            cli = importlib.import_module(f"robline.cli.{module}")
+            if module in ("robot", "plot", "view"):
+                cli.add_commands(sub, db_path)
+            else:
+                cli.add_commands(sub)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the `robline` console script; returns the exit status."""
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(argv)
     args = parser.parse_args(argv)
     logging.basicConfig(
         level=[logging.WARNING, logging.INFO, logging.DEBUG][min(args.verbose, 2)],

@@ -16,6 +16,7 @@ from typing import Any
 
 import yaml
 
+from robline.cli.commands import help_of
 from robline.cli.format import shown_path
 from robline.cli.progress import move_bars
 from robline.cli.reports import plain_json, report
@@ -68,7 +69,7 @@ def add_commands(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> No
     """Register `calibrate`."""
     p = sub.add_parser(
         "calibrate",
-        help="run a calibration stage and update the database",
+        help=help_of("calibrate"),
         description=__doc__,
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,

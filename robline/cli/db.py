@@ -17,18 +17,17 @@ from robline.cell.export import export_cell
 from robline.cell.fields import MAX_OFFSET
 from robline.cell.loader import load_cell_file
 from robline.cell.snapshot import Revision
+from robline.cli.commands import DB_ENV, db_path, help_of
 from robline.cli.format import delta, pose_json, rpy_deg, shown_path, table, xyz_mm
 from robline.errors import DatabaseError
 from robline.geometry import DEG, MM, pose, rpy_to_matrix
-
-DB_ENV = "ROBLINE_DB"
 
 
 def add_commands(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Register `robline db` and its subcommands."""
     db = sub.add_parser(
         "db",
-        help="build, inspect, edit and roll back the cell database",
+        help=help_of("db"),
         description="The live cell database: one SQLite file per cell. Every "
         "change is a revision with its source, time and reason; nothing is "
         "overwritten.",
@@ -134,20 +133,6 @@ def add_commands(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> No
         return 0
 
     db.set_defaults(run=help_only)
-
-
-def db_path(args: argparse.Namespace) -> Path:
-    if args.db:
-        return Path(args.db)
-    if os.environ.get(DB_ENV):
-        return Path(os.environ[DB_ENV])
-    found = sorted(Path(".").glob("*.db"))
-    if len(found) == 1:
-        return found[0]
-    raise DatabaseError(
-        "which database? pass --db PATH (or set $ROBLINE_DB)"
-        + (f"; found several here: {', '.join(map(str, found))}" if found else "")
-    )
 
 
 def _open(args: argparse.Namespace) -> CellDatabase:

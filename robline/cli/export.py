@@ -8,6 +8,7 @@ import sys
 from datetime import UTC, datetime
 from pathlib import Path
 
+from robline.cli.commands import help_of
 from robline.cli.format import shown_path
 from robline.cli.run import database_of, parse_or_report
 from robline.errors import ExportError
@@ -41,7 +42,7 @@ def add_commands(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> No
     """Register `robline export`."""
     p = sub.add_parser(
         "export",
-        help="write a task as a URScript, RAPID or KRL program",
+        help=help_of("export"),
         description=DESCRIPTION,
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,

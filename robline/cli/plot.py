@@ -7,6 +7,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from robline.cli.commands import help_of
 from robline.errors import RoblineError
 
 EPILOG = """\
@@ -29,7 +30,7 @@ def add_commands(sub: Any, db_path: Callable[[argparse.Namespace], Path]) -> Non
     """Register `robline plot`; `db_path(args)` finds the database."""
     p = sub.add_parser(
         "plot",
-        help="figures of the calibration and of a run (PNG and SVG)",
+        help=help_of("plot"),
         description="Figures of a cell database's calibrations and of a run report, "
         "written with matplotlib into a folder.",
         formatter_class=argparse.RawDescriptionHelpFormatter,

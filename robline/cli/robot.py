@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from robline.cell.db import CellDatabase
+from robline.cli.commands import help_of
 from robline.cli.format import pose_json, rpy_deg, table, terminal_width, xyz_mm
 from robline.errors import IKError, RoblineError, SourceMark, TaskFileError
 from robline.geometry import DEG, MM
@@ -31,7 +32,7 @@ def add_commands(
     """Register `robline fk` and `robline ik`; `db_path(args)` finds the database."""
     p = sub.add_parser(
         "fk",
-        help="where a tool's TCF is for given joint values",
+        help=help_of("fk"),
         description="Forward kinematics of a tool's TCF (its frame in the database "
         "now) for joint values in deg (mm for prismatic joints).",
         formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -52,7 +53,7 @@ def add_commands(
 
     p = sub.add_parser(
         "ik",
-        help="joint values that put a tool on a target",
+        help=help_of("ik"),
         description="Inverse kinematics: put TOOL's TCF on TARGET (any frame, or a "
         "path like a_region/hole1), its Z axis along the target's -Z, optionally "
         "offset in the target's axes (--offset 0 0 10 = 10 mm above). Lists every "

@@ -20,6 +20,7 @@ from robline.cell.db import CellDatabase
 from robline.cell.loader import CellFile, load_cell_file
 from robline.cell.spec import CellSpec
 from robline.cli import reports
+from robline.cli.commands import help_of
 from robline.cli.format import shown_path, table, terminal_width
 from robline.cli.progress import move_bars
 from robline.cli.reports import plain_json
@@ -43,7 +44,7 @@ def add_commands(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> No
     """Register `robline check` and `robline run`."""
     p = sub.add_parser(
         "check",
-        help="check a task script without moving anything",
+        help=help_of("check"),
         formatter_class=argparse.RawDescriptionHelpFormatter,
         description="Parse a task script, resolve every name against the cell "
         "database, plan every motion (IK within joint limits, approach and retract "
@@ -68,7 +69,7 @@ def add_commands(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> No
 
     p = sub.add_parser(
         "run",
-        help="plan, check and run a task on the virtual cell",
+        help=help_of("run"),
         formatter_class=argparse.RawDescriptionHelpFormatter,
         description="Check the whole task first (nothing moves if any step fails), "
         "then run it step by step on the virtual cell, planning each step against "

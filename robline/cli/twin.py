@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from robline.cell.spec import CellSpec
+from robline.cli.commands import help_of
 from robline.cli.format import table, terminal_width
 from robline.cli.twin_run import WAYS, CellRecord, CellRun, cell_file, run_cell, script_of
 from robline.cli.twin_stats import failures, part_stats, way_stats
@@ -59,7 +60,7 @@ def add_commands(sub: Any) -> None:
     """Register `robline twin`."""
     p = sub.add_parser(
         "twin",
-        help="the Monte Carlo of a task over many virtual cells (Dask)",
+        help=help_of("twin"),
         description="Run a task, its calibration included, on many virtual cells drawn from "
         "its cell's simulation section, in parallel on Dask, and report each part's yield "
         "and error against its tolerance.",

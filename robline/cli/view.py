@@ -8,6 +8,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from robline.cli.commands import help_of
 from robline.errors import RoblineError
 
 EPILOG = """\
@@ -35,7 +36,7 @@ def add_commands(sub: Any, db_path: Callable[[argparse.Namespace], Path]) -> Non
     """Register `robline view`; `db_path(args)` finds the database."""
     p = sub.add_parser(
         "view",
-        help="the cell, a run and its calibration in a 3-D page (HTML, opens from disk)",
+        help=help_of("view"),
         description="Write one self-contained HTML page: the cell as the database holds "
         "it at a revision, drawn in 3-D, and a run played on a timeline.",
         formatter_class=argparse.RawDescriptionHelpFormatter,

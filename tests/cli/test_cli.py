@@ -38,6 +38,37 @@ def test_help_teaches_with_examples(capsys) -> None:
     assert "examples:" in out and "robline db init" in out
 
 
+#: what `robline --help` (and a mistyped command) must not import: the command table
+#: lists every command by its help alone (robline.cli.commands)
+HEAVY = ("numpy", "pinocchio", "robline.cell.db", "robline.cli.run", "yaml")
+
+
+@pytest.mark.parametrize("argv", [["--help"], ["chek"], ["-v"]])
+def test_the_command_list_imports_no_command(argv: list[str]) -> None:
+    code = (
+        "import sys\n"
+        "from robline.cli import main\n"
+        "try:\n"
+        f"    main({argv!r})\n"
+        "except SystemExit:\n"
+        "    pass\n"
+        f"print(sorted(m for m in {HEAVY!r} if m in sys.modules))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip().splitlines()[-1] == "[]", out.stdout + out.stderr
+    if argv == ["chek"]:
+        assert "invalid choice: 'chek'" in out.stderr and "check" in out.stderr
+
+
+def test_a_command_parses_its_own_arguments(capsys) -> None:
+    with pytest.raises(SystemExit):
+        run("check", "--help")
+    assert "--min-yield" in capsys.readouterr().out  # the module of check is loaded
+    with pytest.raises(SystemExit) as exit_info:
+        run("check")  # its required task is missing
+    assert exit_info.value.code == 2 and "task" in capsys.readouterr().err
+
+
 def test_init_show_set_history_rollback(db: Path, capsys) -> None:
     capsys.readouterr()
     assert run("db", "show", "--db", str(db)) == 0
