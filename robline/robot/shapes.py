@@ -43,7 +43,6 @@ from typing import Any, Literal, cast
 import coal
 import numpy as np
 import pinocchio as pin
-import trimesh
 
 from robline.cell.snapshot import Snapshot
 from robline.cell.spec import BASE, FLANGE, CellSpec
@@ -102,6 +101,8 @@ def read_mesh(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     path = Path(path)
     if not path.is_file():
         raise MeshError(f"mesh file not found: {path}")
+    import trimesh  # noqa: PLC0415 - only cells with mesh files pay for the import (0.3 s)
+
     try:
         # force="mesh" makes a `Trimesh` of any file (a scene is concatenated); trimesh's
         # annotation of `load` is its general `Geometry`
