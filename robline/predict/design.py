@@ -248,8 +248,12 @@ def design_calibration(job: Job, plan: Plan, q0: np.ndarray) -> Design:
                 if best is None or cost < best[0]:
                     best = (cost, sweeps, chosen)
     reached = best is not None
-    if best is None:  # no design reaches every goal: the densest there is
-        best = (0.0, REPEATS[-1] if free_maps else None, dict.fromkeys(free_looks, LOOKS[-1]))
+    if best is None:  # no design reaches every goal: the most sweeps, and for each part
+        # the fewest looks that reach its own goal there, the most where none does
+        for r in free_maps:
+            src.repeats[r] = REPEATS[-1]
+        densest = {p: (looks_for(p) if p in goal else LOOKS[0]) or LOOKS[-1] for p in free_looks}
+        best = (0.0, REPEATS[-1] if free_maps else None, densest)
     _, sweeps, chosen = best
     for r in free_maps:
         src.repeats[r] = float(sweeps or REPEATS[-1])

@@ -29,13 +29,24 @@ PLANNED_TOTAL_REL = 0.05
 DESIGNED_BUDGET = 150.0
 
 
-def _job(tmp_path, task: str, edit=None) -> tuple[Job, object]:
+def _job(tmp_path, task: str, edit=None, cell: str = "scara_assembly") -> tuple[Job, object]:
     script = parse_task(f"tasks/{task}.yaml")
     if edit is not None:
         script = edit(script)
-    db = CellDatabase.create(tmp_path / f"{task}.db", cell_spec("scara_assembly").spec)
+    db = CellDatabase.create(tmp_path / f"{task}.db", cell_spec(cell).spec)
     job = Job(script, db)
     return job, start_joints(job)
+
+
+def _asking(target: float):
+    def edit(script):
+        steps = tuple(
+            dataclasses.replace(s, target_yield=target) if isinstance(s, st.Calibrate) else s
+            for s in script.steps
+        )
+        return dataclasses.replace(script, steps=steps)
+
+    return edit
 
 
 @pytest.fixture(scope="module")
@@ -75,14 +86,7 @@ def test_the_designed_scara_job_meets_its_goals_in_its_budget(designed) -> None:
 
 
 def test_a_lower_target_never_costs_more(tmp_path, designed) -> None:
-    def lower(script):
-        steps = tuple(
-            dataclasses.replace(s, target_yield=0.98) if isinstance(s, st.Calibrate) else s
-            for s in script.steps
-        )
-        return dataclasses.replace(script, steps=steps)
-
-    job, q0 = _job(tmp_path, "assembly_designed", lower)
+    job, q0 = _job(tmp_path, "assembly_designed", _asking(0.98))
     _, low = designed_job(job, q0)
     high = designed[1]
     assert low is not None and low.reached
@@ -120,6 +124,18 @@ def test_what_a_step_writes_stays(tmp_path) -> None:
     assert got.options["looks"] == 8 and got.options["speed"] == "40%"
     maps = [s for s in out.script.steps if isinstance(s, st.Calibrate) and s.stage == "local_map"]
     assert all("repeats" not in s.options for s in maps)  # not designed: as written
+    job.db.close()
+
+
+def test_a_goal_no_design_reaches_is_said_and_the_rest_stay_lean(tmp_path) -> None:
+    # the UR5's cylinder: its locations and maps at their densest still cost it more than
+    # the slack below its ceiling
+    job, q0 = _job(tmp_path, "ur5_assembly", _asking(0.995), cell="ur5_assembly")
+    _, design = designed_job(job, q0)
+    assert design is not None and not design.reached
+    looks = {s.subject: s.options["looks"] for s in design.steps if s.stage == "rigid_body"}
+    assert looks["cylinder3"] == LOOKS[-1]
+    assert looks["chip1"] < LOOKS[-1] and looks["chip2"] < LOOKS[-1]  # they reach theirs
     job.db.close()
 
 
