@@ -47,7 +47,7 @@ from robline.calibration.local_map.plan import plan_map
 from robline.calibration.registry import get_stage
 from robline.job.runner import Job, Plan
 from robline.plan.motion import Action
-from robline.predict.placements import PartPrediction, Predictor, region_of
+from robline.predict.placements import PartPrediction, Predictor
 from robline.task import steps as st
 
 __all__ = [
@@ -197,9 +197,8 @@ def design_calibration(job: Job, plan: Plan, q0: np.ndarray) -> Design:
     placements = predictor.placements
     target: dict[str, float] = {}
     for pl in placements:
-        region = region_of(job.db, pl.step.at)
         ts = [designed[rigid[pl.pick.part]].target_yield] if pl.pick.part in rigid else []
-        ts += [designed[maps[region]].target_yield] if region in maps else []
+        ts += [designed[maps[pl.region]].target_yield] if pl.region in maps else []
         if ts:
             target[pl.pick.part] = max(t for t in ts if t is not None)
     for p in free_looks:
