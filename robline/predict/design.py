@@ -26,7 +26,7 @@ prediction of `robline.predict.placements`:
   repeatability is the robot's at speed (ISO 9283 measures it at 100 %).
 
 A part's goal is the target, or, when its pick and place alone (the robot's
-repeatability) keep it below the target, its ceiling less `SLACK`: the best any
+repeatability) keep it below the target, its ceiling less `CEILING_MARGIN`: the best any
 calibration could give it, less 0.1 percentage point. What a step writes stays: the
 design fills only the options it leaves out. Robot time is each stage's check timed
 (`robline.calibration.base.RobotClock`), from where the plan has the robot.
@@ -51,10 +51,10 @@ from robline.predict.placements import PartPrediction, Predictor
 from robline.task import steps as st
 
 __all__ = [
+    "CEILING_MARGIN",
     "LOOKS",
-    "MEAN_SLACK",
+    "MEAN_MARGIN",
     "REPEATS",
-    "SLACK",
     "SPEED",
     "TCF",
     "Design",
@@ -69,9 +69,9 @@ LOOKS = (1, 2, 3, 4, 5, 6, 8, 10, 12, 16)
 REPEATS = (1, 2, 3, 4, 5, 6, 8)
 #: how far below its ceiling a part's goal may lie when the target is above it [-] (what
 #: the issue allows the calibrated job against the oracle)
-SLACK = 5e-3
+CEILING_MARGIN = 5e-3
 #: how far below their mean ceiling the placements' mean may be asked to lie [-]
-MEAN_SLACK = 1e-3
+MEAN_MARGIN = 1e-3
 #: a designed stage's speed, of the joint limits
 SPEED = "100%"
 #: the TCF stages' design (module docstring): the cup's error does not reach a placement
@@ -98,7 +98,7 @@ class StepDesign:
 @dataclass(frozen=True)
 class PartGoal:
     """A part the design serves: the target, the yield designed for (the target, or the
-    ceiling less `SLACK` below it), its ceiling (every designed term left out), and the
+    ceiling less `CEILING_MARGIN` below it), its ceiling (every designed term left out), and the
     yield predicted under the design [-]."""
 
     part: str
@@ -206,9 +206,9 @@ def design_calibration(job: Job, plan: Plan, q0: np.ndarray) -> Design:
     for r in free_maps:
         src.repeats[r] = math.inf
     ceiling = {p.part: p.p_within for p in predictor.predict(set(target), radius=False)}
-    goal = {part: min(t, (ceiling[part] or 0.0) - SLACK) for part, t in target.items()}
+    goal = {part: min(t, (ceiling[part] or 0.0) - CEILING_MARGIN) for part, t in target.items()}
     top = max(target.values(), default=0.0)
-    goal_all = min(top, sum((ceiling[p] or 0.0) for p in goal) / max(len(goal), 1) - MEAN_SLACK)
+    goal_all = min(top, sum((ceiling[p] or 0.0) for p in goal) / max(len(goal), 1) - MEAN_MARGIN)
 
     def looks_for(part: str) -> int | None:
         """The fewest looks reaching the part's goal under the sweeps set now."""

@@ -14,7 +14,7 @@ from helpers.stages import cell_spec
 from robline.cell.db import CellDatabase
 from robline.cli import main
 from robline.job.runner import Job, start_joints
-from robline.predict.design import LOOKS, SLACK, TCF, designed_job
+from robline.predict.design import CEILING_MARGIN, LOOKS, TCF, designed_job
 from robline.sim import VirtualCell
 from robline.task import parse_task
 from robline.task import steps as st
@@ -67,7 +67,7 @@ def test_the_designed_scara_job_meets_its_goals_in_its_budget(designed) -> None:
     cal = [sp for sp in plan.steps if isinstance(sp.planned.step, st.Calibrate)]
     assert len(cal) == 11 and sum(sp.duration for sp in cal) < DESIGNED_BUDGET
     for g in design.parts:  # the target, or the ceiling less the slack where that is lower
-        assert g.goal == pytest.approx(min(g.target, g.ceiling - SLACK))
+        assert g.goal == pytest.approx(min(g.target, g.ceiling - CEILING_MARGIN))
         assert g.predicted >= g.goal - 1e-12
     held = {g.part for g in design.parts if g.held_by_ceiling}
     assert "cylinder3" in held  # its pick and place alone keep it under 99.5 %

@@ -307,7 +307,8 @@ def test_shipped_tasks_parse_and_name_things_of_their_cell(path: Path) -> None:
         assert getattr(s, "tool", None) in (None, *spec.tools)
         assert set(getattr(s, "joints", {})) <= joints
         if isinstance(s, Calibrate):  # a stage this version has, its frame options in the cell
-            get_stage(s.stage)
+            if s.stage != "auto":  # auto: the stages the task needs (robline.calibration.auto)
+                get_stage(s.stage)
             assert all(
                 s.options[k] in (*spec.frames, *spec.tools, "none")
                 for k in ("tool", "camera", "at", "dot", "tablet")
