@@ -29,8 +29,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from robline.calibration.local_map.fit import Readings, fit  # noqa: E402
-from robline.calibration.local_map.plan import MapSetup, plan_map  # noqa: E402
+from robline.calibration.local_map.fit import fit  # noqa: E402
+from robline.calibration.local_map.plan import MapSetup, plan_map, planned_readings  # noqa: E402
 from robline.calibration.rigid.plan import plan_rigid  # noqa: E402
 from robline.cli.run import database_of  # noqa: E402
 from robline.compensation.correct import predict  # noqa: E402
@@ -45,24 +45,13 @@ MM = 1e3
 
 def noisy_maps(setup: MapSetup, robot, noise: Repeatability, model: str, lean: int, draws: int, rng):
     """`draws` maps fitted to the planned looks with only the arrival noise in them."""
-    looks = [k for k in setup.looks if k.feature not in setup.holdout]
-    d = Readings.of(
-        [robot.robot.fk(k.q) for k in looks],
-        [k.offset for k in looks],
-        [setup.p_m[k.feature] for k in looks],
-        setup.T_e_v,
-        [k.feature for k in looks],
-        [k.q for k in looks],
-        depth=[k.depth for k in looks],
-        jacobian=robot.error_jacobian,
-    )
+    d = planned_readings(setup, robot, robot.error_jacobian)
+    turn = np.stack([-d.a[:, 1], d.a[:, 0]], axis=1)  # the yaw's lever, in the plane
     out = []
     for _ in range(draws):
         dp = rng.normal(0.0, noise.sigma_p, (len(d), 2))
         dpsi = rng.normal(0.0, noise.sigma_r, len(d))
-        turn = np.stack([-d.a[:, 1], d.a[:, 0]], axis=1)  # the yaw's lever, in the plane
         r = -(dp + dpsi[:, None] * turn)
-        lean_degree = lean if lean >= 0 else -1
         out.append(
             fit(
                 dataclasses.replace(d, r=r),
@@ -71,7 +60,7 @@ def noisy_maps(setup: MapSetup, robot, noise: Repeatability, model: str, lean: i
                 setup.camera,
                 yaw=setup.fits_yaw,
                 camera_tilt=setup.camera_tilt,
-                lean=lean_degree,
+                lean=lean,
             )
         )
     return out
@@ -117,9 +106,9 @@ def main() -> None:
               f"{db.spec().robot.repeatability * MM:.3f} mm")
         print("| lean | part | place map sd x, y [mm] | pick less camera sd x, y [mm] | prediction's map term [mm] |")
         print("|---|---|---|---|---|")
+        setups = {r: plan_map(o, src.context, design_check=False) for r, o in src.maps.items()}
         for lean in args.lean:
             rng = np.random.default_rng(args.seed)
-            setups = {r: plan_map(o, src.context, design_check=False) for r, o in src.maps.items()}
             maps = {r: noisy_maps(s, robot, noise, args.model, lean, args.draws, rng) for r, s in setups.items()}
             for pl in pred.placements:
                 part = pl.pick.part

@@ -124,12 +124,10 @@ def derive(
             )
         out.append(("rigid_body", {"frame": part, "mode": "2d"}))
     if skip_unchanged:
-
-        def output(stage: str, o: dict[str, Any]) -> str:
-            return o.get("region") or o.get("frame") or o.get("tool") or ""
-
         # a part's location is never unchanged: parts are delivered again with every batch
-        out = [(s, o) for s, o in out if s == "rigid_body" or _last_stage(db, output(s, o)) != s]
+        out = [
+            (s, o) for s, o in out if s == "rigid_body" or _last_stage(db, st.subject_of(o)) != s
+        ]
     return out
 
 

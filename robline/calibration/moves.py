@@ -8,7 +8,7 @@ speed scale of the joint limits. A stop request ends the stage with an error.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from typing import Any
 
 import numpy as np
@@ -19,6 +19,7 @@ from robline.geometry import se3
 from robline.plan.targets import lift, tcf_on_target
 from robline.trajectory.joint import plan_joint_move
 from robline.trajectory.line import plan_line_move
+from robline.trajectory.types import JointTrajectory
 
 #: default speed scale of a stage's joint moves (of the cell's joint limits) [-]
 SPEED_SCALE = 0.5
@@ -46,6 +47,20 @@ def turn_about(T_m_point: np.ndarray, angle: float) -> np.ndarray:
     return T_m_point @ se3.pose(se3.rot_z(angle), (0.0, 0.0, 0.0)) @ se3.inv(T_m_point)
 
 
+def _planned(
+    context: Any, chain: list[tuple[np.ndarray, str]], scale: float, q0: np.ndarray
+) -> Iterator[tuple[JointTrajectory, str]]:
+    """Each joint move of `chain` from `q0`, planned, with its name."""
+    q = np.asarray(q0, dtype=float)
+    for goal, what in chain:
+        try:
+            traj = plan_joint_move(q, goal, context.robot.robot.limits, scale)
+        except RoblineError as exc:
+            raise CalibrationError(f"the move to {what} cannot be planned: {exc}") from exc
+        yield traj, what
+        q = np.asarray(goal, dtype=float)
+
+
 def check_chain(
     context: Any, chain: list[tuple[np.ndarray, str]], scale: float, q0: np.ndarray | None = None
 ) -> None:
@@ -55,17 +70,11 @@ def check_chain(
     check, clock = context.check_path, getattr(context, "clock", None)
     if check is None and clock is None:
         return
-    q = np.asarray(context.q if q0 is None else q0, dtype=float)
-    for goal, what in chain:
-        try:
-            traj = plan_joint_move(q, goal, context.robot.robot.limits, scale)
-        except RoblineError as exc:
-            raise CalibrationError(f"the move to {what} cannot be planned: {exc}") from exc
+    for traj, what in _planned(context, chain, scale, context.q if q0 is None else q0):
         if check is not None:
             check(traj.q, f"the move to {what}")
         if clock is not None:
             clock.add(traj.duration)
-        q = np.asarray(goal, dtype=float)
 
 
 def count_chain(
@@ -74,16 +83,8 @@ def count_chain(
     """Add to `context.clock` (if any) the planned time of `chain` run `times` more times
     from `q0` [rad | m] (a stage's repeats: the same moves again, checked once)."""
     clock = getattr(context, "clock", None)
-    if clock is None or times <= 0:
-        return
-    q, total = np.asarray(q0, dtype=float), 0.0
-    for goal, what in chain:
-        try:
-            total += plan_joint_move(q, goal, context.robot.robot.limits, scale).duration
-        except RoblineError as exc:
-            raise CalibrationError(f"the move to {what} cannot be planned: {exc}") from exc
-        q = np.asarray(goal, dtype=float)
-    clock.add(times * total)
+    if clock is not None and times > 0:
+        clock.add(times * sum(t.duration for t, _ in _planned(context, chain, scale, q0)))
 
 
 def count_touch(

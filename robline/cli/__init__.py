@@ -59,7 +59,7 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     their help: `robline --help` imports none of them."""
     import importlib
 
-    from robline.cli.commands import COMMANDS, db_path
+    from robline.cli.commands import COMMANDS
 
     parser = argparse.ArgumentParser(
         prog="robline",
@@ -82,11 +82,7 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
             sub.add_parser(name, help=text, add_help=False)
         elif module not in done:
             done.add(module)
-            cli = importlib.import_module(f"robline.cli.{module}")
-            if module in ("robot", "plot", "view"):
-                cli.add_commands(sub, db_path)
-            else:
-                cli.add_commands(sub)
+            importlib.import_module(f"robline.cli.{module}").add_commands(sub)
     return parser
 
 

@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import argparse
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from robline.cli.commands import help_of
+from robline.cli.commands import db_path, help_of
 from robline.errors import RoblineError
 
 EPILOG = """\
@@ -26,8 +25,8 @@ its tolerance, and the yields (each part's, all placements', whole runs').
 """
 
 
-def add_commands(sub: Any, db_path: Callable[[argparse.Namespace], Path]) -> None:
-    """Register `robline plot`; `db_path(args)` finds the database."""
+def add_commands(sub: Any) -> None:
+    """Register `robline plot` (`robline.cli.commands.db_path` finds the database)."""
     p = sub.add_parser(
         "plot",
         help=help_of("plot"),
@@ -44,10 +43,10 @@ def add_commands(sub: Any, db_path: Callable[[argparse.Namespace], Path]) -> Non
         help="a Monte Carlo's run records: error distributions against tolerance, yields",
     )
     p.add_argument("-o", "--output", required=True, help="the folder to write into")
-    p.set_defaults(run=lambda a: _plot(a, db_path))
+    p.set_defaults(run=_plot)
 
 
-def _plot(args: argparse.Namespace, db_path: Callable[[argparse.Namespace], Path]) -> int:
+def _plot(args: argparse.Namespace) -> int:
     from robline.cell.db import CellDatabase
     from robline.plots.build import calibration_figures, read_report, report_figures, twin_figures
     from robline.plots.montecarlo import read_twin

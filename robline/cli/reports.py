@@ -33,19 +33,16 @@ def calibration_lines(plan: Any, design: Any = None) -> list[str]:
     from robline.task.steps import Calibrate
 
     filled = {} if design is None else {d.index: d.options for d in design.steps}
-    rows, total = [], 0.0
+    rows = []
     for sp in plan.steps:
         step = sp.planned.step
         if not isinstance(step, Calibrate):
             continue
-        o = step.options
-        subject = o.get("frame") or o.get("region") or o.get("tool") or ""
         fill = filled.get(sp.planned.index + 1)
         shown = "" if not fill else ", ".join(f"{k} {v}" for k, v in fill.items())
-        rows.append([str(sp.planned.index + 1), step.stage, str(subject), f"{sp.duration:.2f}"])
+        rows.append([str(sp.planned.index + 1), step.stage, step.subject, f"{sp.duration:.2f}"])
         if design is not None:
             rows[-1].append(shown or "-")
-        total += sp.duration
     if not rows:
         return []
     heads = ["step", "stage", "of", "planned [s]"] + (["designed"] if design else [])
@@ -55,7 +52,10 @@ def calibration_lines(plan: Any, design: Any = None) -> list[str]:
             "adapts to what it measures moves a little differently):"
         ),
         table(heads, rows, right=[0, 3]),
-        f"calibration {total:.2f} s of the planned cycle time {plan.duration:.2f} s",
+        (
+            f"calibration {plan.calibration_time:.2f} s of the planned cycle time "
+            f"{plan.duration:.2f} s"
+        ),
     ]
     if design is not None:
         held = [g for g in design.parts if g.held_by_ceiling]

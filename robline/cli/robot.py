@@ -5,13 +5,12 @@ from __future__ import annotations
 import argparse
 import json
 import math
-from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 
 from robline.cell.db import CellDatabase
-from robline.cli.commands import help_of
+from robline.cli.commands import db_path, help_of
 from robline.cli.format import pose_json, rpy_deg, table, terminal_width, xyz_mm
 from robline.errors import IKError, RoblineError, SourceMark, TaskFileError
 from robline.geometry import DEG, MM
@@ -25,11 +24,9 @@ from robline.task.steps import Offset
 _ARGUMENT = SourceMark("<command line>", 1, 1)
 
 
-def add_commands(
-    sub: argparse._SubParsersAction[argparse.ArgumentParser],
-    db_path: Callable[[argparse.Namespace], Path],
-) -> None:
-    """Register `robline fk` and `robline ik`; `db_path(args)` finds the database."""
+def add_commands(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Register `robline fk` and `robline ik` (`robline.cli.commands.db_path` finds the
+    database)."""
     p = sub.add_parser(
         "fk",
         help=help_of("fk"),

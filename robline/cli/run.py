@@ -273,7 +273,7 @@ def _check_plan(args: argparse.Namespace) -> int:
                     "ok": plan.ok,
                     "errors": [str(e) for e in plan.errors],
                     "planned_cycle_time_s": plan.duration,
-                    "calibration_time_s": calibration_time(plan),
+                    "calibration_time_s": plan.calibration_time,
                     "calibration": calibration_json(plan, design),
                     "planning_time_s": elapsed,
                     "profile_s": plan.profile,
@@ -338,16 +338,11 @@ def _fraction(text: str) -> float:
 
 def designed(job: Job, q0: Any) -> tuple[Job, Design | None]:
     """`job` with its `target_yield` calibrate steps designed (`robline.predict.design`)."""
-    if not any(isinstance(s, Calibrate) and s.target_yield for s in job.script.steps):
+    if not job.script.asks_design:
         return job, None
     from robline.predict.design import designed_job
 
     return designed_job(job, q0)
-
-
-def calibration_time(plan: Plan) -> float:
-    """The planned robot time of a plan's calibrate steps [s]."""
-    return sum(sp.duration for sp in plan.steps if isinstance(sp.planned.step, Calibrate))
 
 
 def calibration_json(plan: Plan, design: Design | None) -> list[dict[str, Any]]:

@@ -152,9 +152,7 @@ def _run(item: CellRun) -> CellRecord:
     ):
         job = Job(script, db)
         q0 = start_joints(job)
-        if item.way == "on" and any(
-            isinstance(s, Calibrate) and s.target_yield for s in script.steps
-        ):
+        if item.way == "on" and script.asks_design:
             job = Job(_designed(item, job, q0), db)
         cell = VirtualCell.from_file(sim, seed=item.seed, q0=q0)
         if item.way == "oracle":

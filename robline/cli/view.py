@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import argparse
 import math
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from robline.cli.commands import help_of
+from robline.cli.commands import db_path, help_of
 from robline.errors import RoblineError
 
 EPILOG = """\
@@ -32,8 +31,8 @@ Exit status: 0, or with --run the run's own (1: a tolerance missed; the page is 
 """
 
 
-def add_commands(sub: Any, db_path: Callable[[argparse.Namespace], Path]) -> None:
-    """Register `robline view`; `db_path(args)` finds the database."""
+def add_commands(sub: Any) -> None:
+    """Register `robline view` (`robline.cli.commands.db_path` finds the database)."""
     p = sub.add_parser(
         "view",
         help=help_of("view"),
@@ -81,10 +80,10 @@ def add_commands(sub: Any, db_path: Callable[[argparse.Namespace], Path]) -> Non
         help="frames a second of the motion stored in the page (default 25)",
     )
     p.add_argument("-o", "--output", required=True, metavar="FILE.html", help="the page")
-    p.set_defaults(run=lambda a: _view(a, db_path))
+    p.set_defaults(run=_view)
 
 
-def _view(args: argparse.Namespace, db_path: Callable[[argparse.Namespace], Path]) -> int:
+def _view(args: argparse.Namespace) -> int:
     from robline.cell.db import CellDatabase
     from robline.cli.run import run_recorded
     from robline.plots.build import read_report

@@ -33,7 +33,7 @@ from robline.plan.motion import Action, Motion, PlannedStep, PlanState
 from robline.plan.planner import Planner
 from robline.robot.cell_robot import CellRobot
 from robline.robot.collision import CollisionWorld
-from robline.task.steps import TaskScript
+from robline.task.steps import Calibrate, TaskScript
 from robline.trajectory.joint import plan_joint_move
 from robline.trajectory.line import plan_line_move
 from robline.trajectory.timeline import Timeline
@@ -95,6 +95,11 @@ class Plan:
     def duration(self) -> float:
         """Planned cycle time [s]."""
         return sum(s.duration for s in self.steps)
+
+    @property
+    def calibration_time(self) -> float:
+        """The planned robot time of the calibrate steps [s]."""
+        return sum(s.duration for s in self.steps if isinstance(s.planned.step, Calibrate))
 
 
 @dataclass

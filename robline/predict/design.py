@@ -134,22 +134,13 @@ def designed_job(job: Job, q0: np.ndarray) -> tuple[Job, Design | None]:
     """`job` with its `target_yield` steps designed (a new Job on the same database), and
     the design; `job` itself and None when no step asks for a design or its plan does
     not check (the check reports why)."""
-    if not any(_target(s) is not None for s in job.script.steps):
+    if not job.script.asks_design:
         return job, None
     plan = job.plan(q0)
     if not plan.ok:
         return job, None
     design = design_calibration(job, plan, q0)
     return Job(design.script, job.db, collisions=job.collisions, dt=job.dt), design
-
-
-def _target(step: st.Step) -> float | None:
-    return step.target_yield if isinstance(step, st.Calibrate) else None
-
-
-def _subject(step: st.Calibrate) -> str:
-    o = step.options
-    return str(o.get("frame") or o.get("region") or o.get("tool") or "")
 
 
 class _Timer:
@@ -183,13 +174,16 @@ class _Timer:
 def design_calibration(job: Job, plan: Plan, q0: np.ndarray) -> Design:
     """The design of every `target_yield` step of a checked plan (module docstring)."""
     steps = job.script.steps
-    designed = {i: s for i, s in enumerate(steps) if isinstance(s, st.Calibrate)}
-    designed = {i: s for i, s in designed.items() if s.target_yield is not None}
+    designed = {
+        i: s
+        for i, s in enumerate(steps)
+        if isinstance(s, st.Calibrate) and s.target_yield is not None
+    }
     timer = _Timer(job, plan)
     predictor = Predictor(job, plan, q0)
     src = predictor.sources
-    rigid = {_subject(s): i for i, s in designed.items() if s.stage == "rigid_body"}
-    maps = {_subject(s): i for i, s in designed.items() if s.stage == "local_map"}
+    rigid = {s.subject: i for i, s in designed.items() if s.stage == "rigid_body"}
+    maps = {s.subject: i for i, s in designed.items() if s.stage == "local_map"}
     free_looks = [p for p, i in rigid.items() if "looks" not in designed[i].options]
     free_maps = [r for r, i in maps.items() if "repeats" not in designed[i].options]
 
@@ -264,14 +258,14 @@ def design_calibration(job: Job, plan: Plan, q0: np.ndarray) -> Design:
     out: list[StepDesign] = []
     for i, s in designed.items():
         fill: dict[str, Any] = {"speed": SPEED, **TCF.get(s.stage, {})}
-        if s.stage == "rigid_body" and _subject(s) in chosen:
-            fill["looks"] = chosen[_subject(s)]
-        if s.stage == "local_map" and _subject(s) in free_maps:
+        if s.stage == "rigid_body" and s.subject in chosen:
+            fill["looks"] = chosen[s.subject]
+        if s.stage == "local_map" and s.subject in free_maps:
             fill["repeats"] = sweeps
         fill = {k: v for k, v in fill.items() if k not in s.options}
         options = {**s.options, **fill}
         new_steps[i] = dataclasses.replace(s, options=options, target_yield=None)
-        out.append(StepDesign(i + 1, s.stage, _subject(s), fill, timer.seconds(i, s, options)))
+        out.append(StepDesign(i + 1, s.stage, s.subject, fill, timer.seconds(i, s, options)))
     parts = tuple(
         PartGoal(p, target[p], goal[p], ceiling[p] or 0.0, _yield(list(final.values()), p))
         for p in goal

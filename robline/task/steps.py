@@ -23,6 +23,7 @@ Picture: target frame on the board, Z up; tool above it, Z down.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -197,6 +198,17 @@ class Calibrate(Step):
     options: dict[str, Any] = field(default_factory=dict)
     target_yield: float | None = None
 
+    @property
+    def subject(self) -> str:
+        """What the step calibrates (`subject_of` its options)."""
+        return subject_of(self.options)
+
+
+def subject_of(options: Mapping[str, Any]) -> str:
+    """What a calibrate step's options say it calibrates: the region of a map, the frame
+    of a rigid body, else the tool ("" if none)."""
+    return str(options.get("region") or options.get("frame") or options.get("tool") or "")
+
 
 @dataclass(frozen=True)
 class TaskScript:
@@ -225,6 +237,11 @@ class TaskScript:
             raise TaskScriptError(
                 [(self.mark, "a task names exactly one of a cell file and a database")]
             )
+
+    @property
+    def asks_design(self) -> bool:
+        """Whether a calibrate step asks for a design (`target_yield`)."""
+        return any(isinstance(s, Calibrate) and s.target_yield is not None for s in self.steps)
 
 
 def offset_pose(o: Offset) -> np.ndarray:

@@ -470,20 +470,27 @@ def plan_map(
     return setup
 
 
-def _check_design(s: MapSetup, robot: Any) -> None:
-    """Refuse a set of looks from which no candidate model can be scored (the design only
-    depends on where the flange goes, so this is known before any motion)."""
+def planned_readings(s: MapSetup, robot: Any, jacobian: Any = None) -> Readings:
+    """The readings the fit would get from the planned looks (held-out features left out)
+    if the robot had no error and the camera no noise: each dot where the look expects it
+    (`jacobian`: the robot's, for a kinematic map)."""
     fit = [k for k in s.looks if k.feature not in s.holdout]
-    T = [robot.robot.fk(k.q) for k in fit]
-    d = Readings.of(
-        T,
+    return Readings.of(
+        [robot.robot.fk(k.q) for k in fit],
         [k.offset for k in fit],
         [s.p_m[k.feature] for k in fit],
         s.T_e_v,
         [k.feature for k in fit],
         [k.q for k in fit],
         depth=[k.depth for k in fit],
+        jacobian=jacobian,
     )
+
+
+def _check_design(s: MapSetup, robot: Any) -> None:
+    """Refuse a set of looks from which no candidate model can be scored (the design only
+    depends on where the flange goes, so this is known before any motion)."""
+    d = planned_readings(s, robot)
     scores = [score(d, c, s.lever, s.fits_yaw, s.camera_tilt) for c in s.candidates]
     if all(sc.mse is None for sc in scores):
         why = "; ".join(f"{sc.model}: {sc.why}" for sc in scores)
@@ -503,5 +510,6 @@ __all__ = [
     "MapSetup",
     "SharedCamera",
     "plan_map",
+    "planned_readings",
     "shared_camera",
 ]
