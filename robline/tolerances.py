@@ -25,6 +25,11 @@ BOTTOM_ROW_TOL = 1e-9
 #: added to every pair's margin [m]: coal's collision-only GJK can stop at a distance of
 #: ~1e-6 m for shapes that overlap by millimetres (seen: 13 mm, convex hulls, coal 3.0.3)
 GJK_SLACK = 1e-5
+#: a certified lower bound on two bodies' distance must clear their contact distance (margin
+#: + GJK_SLACK) by this much [m] before the exact check is skipped: the batch kinematics and
+#: the bounding volumes round differently from Pinocchio's placements (~1e-15 m), and a
+#: bounding piece is kept when it comes this close to its body
+COLLISION_BOUND_SLACK = 1e-7
 
 # --- robot: inverse kinematics ------------------------------------------------------------
 

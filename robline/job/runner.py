@@ -233,7 +233,7 @@ class Job:
         for pair in m.allow:
             a, b = sorted(pair)
             for q in (traj.q[0], traj.q[-1]):
-                depth = -world.distance(q, a, b)
+                depth = world.penetration(q, a, b)
                 if depth > MAX_CONTACT_DEPTH:
                     raise PlanError(
                         f"{m.label}: {a} and {b} would be pressed {depth * 1e3:.2f} mm "
@@ -293,9 +293,27 @@ class Job:
         return StepPlan(planned, timed), after
 
     def plan(self, q0: np.ndarray) -> Plan:
-        """Plan and check the whole script from joints `q0`; every error is collected."""
+        """Plan and check the whole script from joints `q0`; every error is collected.
+
+        The paths are collision-checked all at once after planning (`CollisionWorld.
+        deferring` and `certify`). If that cannot certify every one free, the job is planned
+        again with each path checked as it is planned, so that the first collision and
+        everything planned after it are reported exactly as then."""
         self.profile.clear()
         world = self._fresh_world()
+        if world is None:
+            return self._plan(q0, None)
+        with world.deferring() as paths:
+            plan = self._plan(q0, world)
+        t0 = time.perf_counter()
+        free = world.certify(paths)
+        self.profile["collision"] += time.perf_counter() - t0
+        if free:
+            return Plan(plan.steps, plan.errors, dict(self.profile))
+        log.info("a deferred path may collide: planning again, path by path")
+        return self._plan(q0, self._fresh_world())
+
+    def _plan(self, q0: np.ndarray, world: CollisionWorld | None) -> Plan:
         errors: list[PlanError] = []
         steps: list[StepPlan] = []
         try:
@@ -483,7 +501,7 @@ def stage_path_checker(
     def check(Q: np.ndarray, label: str) -> None:
         t0 = time.perf_counter()
         start = list(world.check(Q[0]).pairs)
-        hit = world.check_path(Q, ignore=start)
+        hit = world.check_path(Q, ignore=start, defer=False)  # stages route by the answer
         end = world.check(Q[-1]) if start and hit is None else None
         if profile is not None:
             profile["collision"] += time.perf_counter() - t0

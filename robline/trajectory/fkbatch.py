@@ -17,29 +17,15 @@ branching tree, another joint type) falls back to that loop. Units [m], [rad].
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 
+from robline.robot.chain import joint_axis
 from robline.robot.model import RobotModel
-
-_AXES = {"X": (1.0, 0.0, 0.0), "Y": (0.0, 1.0, 0.0), "Z": (0.0, 0.0, 1.0)}
 
 #: how one joint moves a point: (kind "R" | "P", unit axis, axis-aligned, the two coordinates
 #: an aligned rotation turns, the axis's sign)
 _Motion = tuple[str, np.ndarray, bool, int, int, float]
 #: one joint of the chain: its placement's rotation and translation (3, 1), motion, q index
 _Step = tuple[np.ndarray, np.ndarray, _Motion, int]
-
-
-def _joint_axis(jm: pin.JointModel) -> tuple[str, np.ndarray] | None:
-    """("R" | "P", unit axis) of a 1-dof revolute / prismatic joint model, else None."""
-    short = jm.shortname()
-    for kind, prefix in (("R", "JointModelR"), ("P", "JointModelP")):
-        if short in (prefix + "X", prefix + "Y", prefix + "Z"):
-            return kind, np.array(_AXES[short[-1]])
-    if short in ("JointModelRevoluteUnaligned", "JointModelPrismaticUnaligned"):
-        axis = np.asarray(jm.axis, dtype=float)
-        return ("R" if "Revolute" in short else "P"), axis / np.linalg.norm(axis)
-    return None
 
 
 class BatchFK:
@@ -52,7 +38,7 @@ class BatchFK:
         chain = True  # a serial chain of joints this class reads
         for i in range(1, model.njoints):
             jm = model.joints[i]
-            axis = _joint_axis(jm)
+            axis = joint_axis(jm)
             if axis is None or model.parents[i] != i - 1 or jm.nq != 1:
                 chain = False
                 break

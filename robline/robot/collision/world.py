@@ -21,6 +21,9 @@ Objects closer than `margin` [m] (default 0) plus `GJK_SLACK` count as colliding
 Speed: `collides(q)` runs the forward kinematics, the placements and a naive
 AABB broadphase in C++ and stops at the first collision; `check` names the
 pairs only when there is one; `distance` (GJK/EPA, slower) is for margins.
+`check_path` finds a path's first colliding sample with certified bounds, the
+exact check only where they cannot clear a pair (sweep.py; `dense=True` checks
+every sample as `collides` does, the reference it is tested against).
 
 Robustness (coal 3.0.3): a collision-only query (no contact) may end its GJK at
 a distance of ~1e-6 m for shapes that overlap by millimetres, and report them
@@ -51,9 +54,11 @@ import pinocchio as pin
 from robline.cell.db import CellDatabase
 from robline.cell.spec import BASE, WORLD
 from robline.errors import CollisionModelError
+from robline.robot.chain import JointFrames
+from robline.robot.collision.sweep import PathQuery, Sweep
 from robline.robot.model import RobotModel
 from robline.robot.shapes import Body, LinkBody, cell_bodies, mounted_tool_body, robot_bodies
-from robline.tolerances import GJK_SLACK
+from robline.tolerances import COLLISION_BOUND_SLACK, GJK_SLACK
 
 __all__ = ["CollisionModelError", "CollisionReport", "CollisionWorld", "PathCollision"]
 
@@ -136,6 +141,10 @@ class CollisionWorld:
         self._allowed: set[frozenset[str]] = set()  # by `allow`
         self._suspended: Counter[frozenset[str]] = Counter()  # by open `allowing` blocks
         self._T_m_world = np.array(T_m_world, dtype=float)
+        # the database revision the static and tool poses were last read at (None: never)
+        self._static_revision: int | None = None
+        self._tool_revision: int | None = None
+        self._deferred: list[PathQuery] | None = None
         fl = robot.model.frames[robot.flange_id]
         self._flange_joint, self._T_joint_e = int(fl.parentJoint), fl.placement.homogeneous
         for lb in links:
@@ -195,6 +204,7 @@ class CollisionWorld:
             margin,
             spec.base_dir,
         )
+        world._static_revision = world._tool_revision = snap.revision
         if tools is not None:
             keep = set(tools)
             for name in sorted(keep):
@@ -247,6 +257,10 @@ class CollisionWorld:
             self._pairs_of.setdefault(frozenset(names), []).append(k)
         for i, j in order:
             self._gm.addCollisionPair(pin.CollisionPair(i, j))
+        self._first = np.array([i for i, _ in order], dtype=int)
+        self._second = np.array([j for _, j in order], dtype=int)
+        self._enabled = np.array([not o.disableCollision for o in self._gm.geometryObjects])
+        self._sweep = Sweep(JointFrames(self._model), self._gm, self._first, self._second)
         self._make_data()
 
     def _names(self, i: int, j: int, held: set[int]) -> Pair:
@@ -267,6 +281,7 @@ class CollisionWorld:
                 )
                 req.security_margin = self.margin + GJK_SLACK
         self._active = [True] * len(self._pair_names)
+        self._on = np.ones(len(self._pair_names), dtype=bool)
         self._set_activity(self._ids(self._allowed | {k for k, n in self._suspended.items() if n}))
         self._bp = pin.BroadPhaseManager_NaiveCollisionManager(self._model, self._gm, self._gd)
         self._collect = pin.CollisionCallBackCollect(self._gm, self._gd)
@@ -313,6 +328,7 @@ class CollisionWorld:
             else:
                 use = on
             self._gm.geometryObjects[gid].disableCollision = not use
+            self._enabled[gid] = use
 
     def enable(self, name: str, on: bool = True) -> None:
         """Switch an object on or off (e.g. a tool that is not mounted)."""
@@ -327,6 +343,7 @@ class CollisionWorld:
             raise CollisionModelError(f"part {part!r} is already held: detach it first")
         T = self._T_joint_e @ np.asarray(T_e_part, dtype=float) @ self._T_geom[part]
         self._gm.geometryObjects[self._held_gid[part]].placement = pin.SE3(T)
+        self._sweep.place(self._held_gid[part])
         self._held[part] = np.array(T_e_part, dtype=float)
         self._refresh(part)
 
@@ -345,11 +362,22 @@ class CollisionWorld:
         self._gm.geometryObjects[self._static_gid[name]].placement = pin.SE3(
             T_m_frame @ self._T_geom[name]
         )
+        self._sweep.place(self._static_gid[name])
 
     def update_static_poses(self, db: CellDatabase, keep_placed: bool = True) -> None:
         """Re-place fixtures and parts at the database's poses (after a calibration moved a
-        board). Parts released by `detach` keep that pose unless `keep_placed` is False."""
-        snap = db.snapshot()
+        board). Parts released by `detach` keep that pose unless `keep_placed` is False.
+        At the revision the world last read, only the released parts move (back)."""
+        revision = db.head()
+        if revision == self._static_revision:
+            if not keep_placed and self._placed:
+                snap = db.snapshot(revision)
+                for name in self._placed:
+                    self._place_static(name, snap.resolve(BASE, name))
+                self._placed.clear()
+            return
+        snap = db.snapshot(revision)
+        self._static_revision = revision
         self._T_m_world = snap.resolve(BASE, WORLD)
         if not keep_placed:
             self._placed.clear()
@@ -360,8 +388,13 @@ class CollisionWorld:
             )
 
     def update_tool_poses(self, db: CellDatabase) -> None:
-        """Re-place the tool bodies from the database's TCFs (after a TCF calibration)."""
-        snap, spec_tools = db.snapshot(), db.tools()
+        """Re-place the tool bodies from the database's TCFs (after a TCF calibration); nothing
+        to do at the revision the world last read."""
+        revision = db.head()
+        if revision == self._tool_revision:
+            return
+        self._tool_revision = revision
+        snap, spec_tools = db.snapshot(revision), db.tools()
         for name in (n for n, k in self._kind.items() if k == "tool"):
             body = mounted_tool_body(
                 snap, name, spec_tools[name].params.get("shape"), self._base_dir
@@ -369,6 +402,7 @@ class CollisionWorld:
             obj = self._gm.geometryObjects[self._gids[name][0]]
             obj.placement = pin.SE3(self._T_joint_e @ body.T_frame_geom)
             obj.geometry = body.geometry  # a default body's length follows the TCF
+            self._sweep.place(self._gids[name][0])
         self._make_data()  # the pair functors hold the geometry
 
     # ---- allowed contacts ------------------------------------------------
@@ -394,6 +428,7 @@ class CollisionWorld:
             on = key not in self._allowed and not self._suspended[key]
             if on != self._active[k]:
                 self._active[k] = on
+                self._on[k] = on
                 (self._gd.activateCollisionPair if on else self._gd.deactivateCollisionPair)(k)
 
     def _ids(self, keys: Iterable[frozenset[str]]) -> list[int]:
@@ -458,19 +493,81 @@ class CollisionWorld:
         ]
         return CollisionReport(tuple(sorted(set(found))))
 
-    def check_path(self, Q: np.ndarray, ignore: Iterable[Pair] = ()) -> PathCollision | None:
-        """The first colliding sample of a path `Q` (N, nq) [rad|m], or None if all are free."""
+    def _query(self, Q: np.ndarray) -> PathQuery:
+        """Path Q with the pairs checked now and the bodies as placed now."""
+        on = np.flatnonzero(self._on & self._enabled[self._first] & self._enabled[self._second])
+        return PathQuery(Q, on, self._sweep.placed())
+
+    @property
+    def _threshold(self) -> float:
+        """The distance [m] under which the exact check calls a pair colliding, and the bounds'
+        slack beyond it (sweep.py)."""
+        return self.margin + GJK_SLACK + COLLISION_BOUND_SLACK
+
+    def check_path(
+        self,
+        Q: np.ndarray,
+        ignore: Iterable[Pair] = (),
+        dense: bool = False,
+        defer: bool = True,
+    ) -> PathCollision | None:
+        """The first colliding sample of a path `Q` (N, nq) [rad|m], or None if all are free.
+        By certified bounds and the exact check where they do not clear a pair (sweep.py);
+        `dense`: the exact check at every sample instead (the same answer, slower). Inside
+        `deferring`, the path is recorded and None returned (`certify` answers later),
+        unless `defer` is False: a caller that decides by the answer asks it now."""
         Q = np.ascontiguousarray(Q, dtype=float)
         if Q.ndim != 2 or Q.shape[1] != self._model.nq:
             raise CollisionModelError(
                 f"a path is an (N, {self._model.nq}) array of configurations, found shape {Q.shape}"
             )
+        if not len(Q):
+            return None
         compute, model, data, bp = pin.computeCollisions, self._model, self._data, self._bp
         with self.allowing(*ignore):
-            for i in range(len(Q)):
+            if self._deferred is not None and defer and not dense:
+                self._deferred.append(self._query(Q))
+                return None
+            if dense:
+                samples: Iterable[int] = range(len(Q))
+            else:
+                found = self._sweep.candidates([self._query(Q)], self._threshold)
+                samples = found.samples_of(0)
+            for i in samples:  # the dense check has the last word on each candidate
                 if compute(model, data, bp, Q[i], True):
                     return PathCollision(i, Q[i].copy(), self._report(Q[i]))
         return None
+
+    @contextmanager
+    def deferring(self) -> Iterator[list[PathQuery]]:
+        """Inside the block, `check_path` records every path with the pairs checked and the
+        bodies placed as they are when it is asked, and answers None (free); the list it
+        yields holds them, for `certify` to bound all at once after the block."""
+        if self._deferred is not None:
+            raise CollisionModelError("deferring blocks do not nest")
+        queries: list[PathQuery] = []
+        self._deferred = queries
+        try:
+            yield queries
+        finally:
+            self._deferred = None
+
+    def certify(self, queries: list[PathQuery]) -> bool:
+        """True if no sample of the deferred paths collides: certified bounds for all of them
+        at once, coal's narrowphase where they do not clear a pair. False if one may (the
+        narrowphase says so; check those paths again one by one for the first collision)."""
+        found = self._sweep.candidates(queries, self._threshold)
+        if not len(found.path):
+            return True
+        key = found.path * (1 + max(len(q.Q) for q in queries)) + found.sample
+        starts = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
+        ends = np.r_[starts[1:], len(key)]
+        for a, b in zip(starts.tolist(), ends.tolist()):
+            query = queries[int(found.path[a])]
+            pairs = found.pair[a:b].tolist()
+            if self._sweep.collides(query.Q[int(found.sample[a])], pairs, query.placed, self._gd):
+                return False
+        return True
 
     def distance(self, q: np.ndarray, a: str, b: str | None = None) -> float:
         """Smallest distance [m] between `a` and `b` at `q` (<= 0 when they touch or overlap;
@@ -491,6 +588,25 @@ class CollisionWorld:
                 for j in self._live(o):
                     best = min(best, self._distance(i, j))
         return best
+
+    def penetration(self, q: np.ndarray, a: str, b: str) -> float:
+        """How far [m] `a` and `b` press into each other at `q`: 0 when they are apart or touch
+        (coal's collision test with GJK_SLACK, module docstring), else the depth by
+        `distance` (GJK/EPA, run only for a pair that may overlap)."""
+        self._require(a)
+        self._require(b)
+        pin.updateGeometryPlacements(self._model, self._data, self._gm, self._gd, self._q(q))
+        request = coal.CollisionRequest()  # GJK_SLACK: a collision-only GJK can miss overlaps
+        request.security_margin = GJK_SLACK
+        for i in self._live(a):
+            for j in self._live(b):
+                gi, gj = self._gm.geometryObjects[i].geometry, self._gm.geometryObjects[j].geometry
+                Mi, Mj = self._gd.oMg[i], self._gd.oMg[j]
+                Ti = coal.Transform3s(Mi.rotation, Mi.translation)
+                Tj = coal.Transform3s(Mj.rotation, Mj.translation)
+                if coal.collide(gi, Ti, gj, Tj, request, coal.CollisionResult()):
+                    return max(0.0, -self.distance(q, a, b))
+        return 0.0
 
     def _live(self, name: str) -> list[int]:
         return [g for g in self._gids[name] if not self._gm.geometryObjects[g].disableCollision]
