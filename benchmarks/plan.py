@@ -57,10 +57,23 @@ def _map_every_region(job: Any, q0: Any) -> None:
         if rec.kind != "region" or "size" not in rec.attrs:
             continue
         sol = job.robot.ik_tcf(tcf_on_target(snap.resolve("base", name)), job.script.tool, q0)
-        lm = LocalMap("joint_harmonic", "harmonic", 1, 0, False,  # as the stage makes them
-                      (float(sol.q[0]), float(sol.q[1])), 0.3, (4e-4, 1e-4, -2e-4),
-                      (-3e-4, 2e-4, 1e-4), (), {}, 1, float(snap.resolve("base", name)[2, 3]),
-                      (2e-3, 1e-4, -1e-4), (-1e-3, 5e-5, 0.0))
+        lm = LocalMap(
+            "joint_harmonic",
+            "harmonic",
+            1,
+            0,
+            False,  # as the stage makes them
+            (float(sol.q[0]), float(sol.q[1])),
+            0.3,
+            (4e-4, 1e-4, -2e-4),
+            (-3e-4, 2e-4, 1e-4),
+            (),
+            {},
+            1,
+            float(snap.resolve("base", name)[2, 3]),
+            (2e-3, 1e-4, -1e-4),
+            (-1e-3, 5e-5, 0.0),
+        )
         models[name] = lm.to_json() | {"configuration": {"elbow": sol.configuration.elbow}}
     job.db.apply({}, "manual", "benchmark: a synthetic map of every region", models=models)
 
@@ -99,7 +112,9 @@ def _floor(job: Any, q0: Any) -> tuple[dict[str, float], dict[str, int]]:
     from robline.robot.collision import CollisionWorld
 
     f = Floor()
-    f.wrap(CollisionWorld, "check_path", "collision (paths, samples)", lambda self, Q, *a, **k: len(Q))
+    f.wrap(
+        CollisionWorld, "check_path", "collision (paths, samples)", lambda self, Q, *a, **k: len(Q)
+    )
     if hasattr(CollisionWorld, "certify"):  # the paths deferred and bounded at once
         f.wrap(CollisionWorld, "certify", "collision (deferred paths, bounded at once)")
     f.wrap(CollisionWorld, "check", "collision (configurations)")
@@ -135,9 +150,21 @@ def worker(tree: Path, task: str, mapped: bool, dt: float | None) -> None:
     if mapped:
         _map_every_region(job, q0)
     plan = job.plan(q0)  # warm-up
-    samples = sum(len(t.trajectory) for st in plan.steps for t in st.timed if t.trajectory is not None)
-    print(json.dumps({"ok": plan.ok, "errors": [str(e) for e in plan.errors], "samples": samples,
-                      "steps": len(plan.steps), "duration": plan.duration}), flush=True)
+    samples = sum(
+        len(t.trajectory) for st in plan.steps for t in st.timed if t.trajectory is not None
+    )
+    print(
+        json.dumps(
+            {
+                "ok": plan.ok,
+                "errors": [str(e) for e in plan.errors],
+                "samples": samples,
+                "steps": len(plan.steps),
+                "duration": plan.duration,
+            }
+        ),
+        flush=True,
+    )
     for cmd in sys.stdin:
         cmd = cmd.strip()
         if cmd == "round":
@@ -191,8 +218,12 @@ class Worker:
 
 
 def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--task", default="tasks/assembly_uncalibrated.yaml", help="relative to each checkout")
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    ap.add_argument(
+        "--task", default="tasks/assembly_uncalibrated.yaml", help="relative to each checkout"
+    )
     ap.add_argument("--repeat", type=int, default=20)
     ap.add_argument("--dt", type=float, default=None, help="sample period [s] (default: robline's)")
     ap.add_argument("--mapped", action="store_true", help="map every region first (synthetic)")
@@ -205,13 +236,17 @@ def main() -> int:
     trees = {"this": ROOT}
     if args.other is not None:
         trees["other"] = args.other.resolve()
-    print(f"machine: {platform.processor() or platform.machine()}, python {platform.python_version()}, "
-          f"load average before: {os.getloadavg()[0]:.2f}")
+    print(
+        f"machine: {platform.processor() or platform.machine()}, python {platform.python_version()}, "
+        f"load average before: {os.getloadavg()[0]:.2f}"
+    )
     workers = {name: Worker(tree, args) for name, tree in trees.items()}
     for name, w in workers.items():
         i = w.info
-        print(f"{name} ({trees[name]}): {args.task}: {i['steps']} steps, {i['samples']} samples, "
-              f"planned cycle time {i['duration']:.2f} s, ok {i['ok']}")
+        print(
+            f"{name} ({trees[name]}): {args.task}: {i['steps']} steps, {i['samples']} samples, "
+            f"planned cycle time {i['duration']:.2f} s, ok {i['ok']}"
+        )
         for e in i["errors"]:
             print("   ", e)
     rounds: dict[str, list[dict[str, Any]]] = {name: [] for name in workers}
@@ -222,19 +257,30 @@ def main() -> int:
     for w in workers.values():
         w.close()
     print(f"load average after: {os.getloadavg()[0]:.2f}\n")
-    med = {name: {k: statistics.median(r[k] for r in rs) for k in ("cold", "warm")}
-           for name, rs in rounds.items()}
-    print(f"| median of {args.repeat} [ms] | " + " | ".join(workers) +
-          (" | this / other |" if "other" in workers else " |"))
+    med = {
+        name: {k: statistics.median(r[k] for r in rs) for k in ("cold", "warm")}
+        for name, rs in rounds.items()
+    }
+    print(
+        f"| median of {args.repeat} [ms] | "
+        + " | ".join(workers)
+        + (" | this / other |" if "other" in workers else " |")
+    )
     print("|---|" + "---|" * (len(workers) + ("other" in workers)))
-    for key, label in (("cold", "cold: parse + build job + plan"), ("warm", "warm: plan (job built)")):
+    for key, label in (
+        ("cold", "cold: parse + build job + plan"),
+        ("warm", "warm: plan (job built)"),
+    ):
         row = [f"{med[n][key] * 1e3:.1f}" for n in workers]
         if "other" in workers:
             row.append(f"{med['this'][key] / med['other'][key]:.2f}")
         print(f"| {label} | " + " | ".join(row) + " |")
     keys = sorted({k for rs in rounds.values() for r in rs for k in r["profile"]})
     for key in keys:
-        row = [f"{statistics.median(r['profile'].get(key, 0.0) for r in rounds[n]) * 1e3:.1f}" for n in workers]
+        row = [
+            f"{statistics.median(r['profile'].get(key, 0.0) for r in rounds[n]) * 1e3:.1f}"
+            for n in workers
+        ]
         print(f"| warm: {key} | " + " | ".join(row) + (" | |" if "other" in workers else " |"))
     print("\nthe floor: each library-level call of one warm plan, timed alone again right after it")
     fkeys = sorted({k for f in floors.values() for k in f["seconds"]})
@@ -243,7 +289,10 @@ def main() -> int:
     for key in fkeys:
         row = []
         for n in workers:
-            row += [str(floors[n]["calls"].get(key, 0)), f"{floors[n]['seconds'].get(key, 0.0) * 1e3:.1f}"]
+            row += [
+                str(floors[n]["calls"].get(key, 0)),
+                f"{floors[n]['seconds'].get(key, 0.0) * 1e3:.1f}",
+            ]
         print(f"| {key} | " + " | ".join(row) + " |")
     row = []
     for n in workers:

@@ -46,8 +46,8 @@ def _instrument() -> None:
     ik_path.LineIK.solve = _timed("ik", ik_path.LineIK.solve)
     ik_path.LineIK.start = _timed("ik", ik_path.LineIK.start)
     fkbatch.BatchFK.positions = _timed("midpoint FK", fkbatch.BatchFK.positions)
-    line._derivatives = _timed("qd/qdd", line._derivatives)
-    line._rate_factor = _timed("rate checks", line._rate_factor)
+    line.derivatives = _timed("qd/qdd", line.derivatives)
+    line.rate_factor = _timed("rate checks", line.rate_factor)
 
 
 def _run(label: str, fn, n: int = REPEATS) -> None:

@@ -29,13 +29,16 @@ from robline.compensation.regions import Compensation
 from robline.control.controller import Controller
 from robline.control.recorder import Recorder, StepContext
 from robline.errors import CalibrationError, PlanError, RoblineError
-from robline.plan.motion import Action, Motion, PlannedStep, PlanState
+from robline.job.at_once import plan_at_once
+from robline.job.plans import Plan, StepPlan, Timed
+from robline.plan.motion import Action, Motion, PlanState
 from robline.plan.planner import Planner
 from robline.robot.cell_robot import CellRobot
 from robline.robot.collision import CollisionWorld
-from robline.task.steps import Calibrate, TaskScript
+from robline.robot.collision.world import Pair
+from robline.task.steps import TaskScript
 from robline.trajectory.joint import plan_joint_move
-from robline.trajectory.line import plan_line_move
+from robline.trajectory.line import LineRequest, plan_line_move
 from robline.trajectory.timeline import Timeline
 from robline.trajectory.types import SAMPLE_DT, JointTrajectory
 
@@ -43,63 +46,6 @@ log = logging.getLogger(__name__)
 
 #: how far [m] an expected contact (cup on part, part on board) may overlap: a touch, not a press
 MAX_CONTACT_DEPTH = 0.5e-3
-
-
-@dataclass
-class Timed:
-    """A planned item and, for a motion, its timed trajectory; for a calibration, the robot
-    time its stage plans (`robline.calibration.base.RobotClock`) [s]."""
-
-    item: Motion | Action
-    trajectory: JointTrajectory | None = None
-    robot_time: float | None = None
-    #: a calibration's start: the joints its stage's moves leave from [rad | m]
-    q_from: np.ndarray | None = None
-
-    @property
-    def duration(self) -> float:
-        """Planned time [s] (a wait counts its seconds, a calibration its stage's moves)."""
-        if self.trajectory is not None:
-            return self.trajectory.duration
-        if self.robot_time is not None:
-            return self.robot_time
-        return self.item.seconds if isinstance(self.item, Action) else 0.0
-
-
-@dataclass
-class StepPlan:
-    """One step planned and timed."""
-
-    planned: PlannedStep
-    timed: list[Timed]
-
-    @property
-    def duration(self) -> float:
-        """Planned cycle time of the step [s]."""
-        return sum(t.duration for t in self.timed)
-
-
-@dataclass
-class Plan:
-    """The whole script planned: steps, every error found, and where the time went [s]."""
-
-    steps: list[StepPlan]
-    errors: list[PlanError]
-    profile: dict[str, float] = field(default_factory=dict)
-
-    @property
-    def ok(self) -> bool:
-        return not self.errors
-
-    @property
-    def duration(self) -> float:
-        """Planned cycle time [s]."""
-        return sum(s.duration for s in self.steps)
-
-    @property
-    def calibration_time(self) -> float:
-        """The planned robot time of the calibrate steps [s]."""
-        return sum(s.duration for s in self.steps if isinstance(s.planned.step, Calibrate))
 
 
 @dataclass
@@ -177,39 +123,60 @@ class Job:
         self.profile["collision setup"] += time.perf_counter() - t0
         return self.world
 
-    def _time(self, m: Motion, q_from: np.ndarray) -> JointTrajectory:
+    def line_request(self, m: Motion, q_from: np.ndarray) -> LineRequest:
+        """The straight line of motion `m` from joints `q_from`, ending exactly at its goal."""
+        return LineRequest(
+            self.robot.robot.fk(q_from) @ m.T_e_tcf,
+            m.T_m_tcf_goal,
+            m.T_e_tcf,
+            q_from,
+            self.robot.robot.limits,
+            m.speed,
+            dt=self.dt,
+            configuration=m.configuration,
+            q_goal=m.q_goal,
+        )
+
+    def time_motion(self, m: Motion, q_from: np.ndarray) -> JointTrajectory:
+        """Motion `m` from joints `q_from` timed: Ruckig for a joint move, a line otherwise."""
         limits = self.robot.robot.limits
         t0 = time.perf_counter()
         if m.kind == "joint":
             traj = plan_joint_move(q_from, m.q_goal, limits, m.speed, self.dt)
             self.profile["ruckig"] += time.perf_counter() - t0
         else:
-            T0 = self.robot.robot.fk(q_from) @ m.T_e_tcf
+            r = self.line_request(m, q_from)
             traj = plan_line_move(
                 self.robot.solver,
-                T0,
-                m.T_m_tcf_goal,
-                m.T_e_tcf,
-                q_from,
-                limits,
-                speed=m.speed,
-                dt=self.dt,
-                configuration=m.configuration,
+                r.T_m_tcf0,
+                r.T_m_tcf1,
+                r.T_e_tcf,
+                r.q0,
+                r.limits,
+                r.speed,
+                dt=r.dt,
+                configuration=r.configuration,
+                q_goal=r.q_goal,
             )
             self.profile["lines (ik)"] += time.perf_counter() - t0
         return traj
+
+    def contacts(self, world: CollisionWorld, m: Motion, q_from: np.ndarray) -> list[Pair]:
+        """The pairs motion `m` from `q_from` may touch: its expected contacts, and for a line
+        what it starts touching (a retract after a release leaves it)."""
+        # each allowed contact is a pair of two object names (`Planner._contact`)
+        ignore = [cast("Pair", tuple(p)) for p in m.allow]
+        if m.kind == "line":
+            ignore += list(world.check(q_from, ignore).pairs)
+        return ignore
 
     def _collide(self, world: CollisionWorld | None, m: Motion, traj: JointTrajectory) -> None:
         if world is None:
             return
         t0 = time.perf_counter()
-        # each allowed contact is a pair of two object names (`Planner._contact`)
-        ignore = [cast("tuple[str, str]", tuple(p)) for p in m.allow]
-        if m.kind == "line":  # a line leaves what it starts touching (a retract after a release)
-            ignore += list(world.check(traj.q[0], ignore).pairs)
-        hit = world.check_path(traj.q, ignore=ignore)
+        hit = world.check_path(traj.q, ignore=self.contacts(world, m, traj.q[0]))
         if hit is None:
-            self._check_contact_depth(world, m, traj)
+            self.check_contact_depth(world, m, traj.q[0], traj.q[-1])
         self.profile["collision"] += time.perf_counter() - t0
         if hit is not None:
             where = f"{traj.t[hit.index]:.2f} s into the motion" if len(traj) > 1 else "at its goal"
@@ -227,12 +194,15 @@ class Job:
     ) -> Callable[[np.ndarray, str], None] | None:
         return None if world is None else stage_path_checker(world, self.profile)
 
-    def _check_contact_depth(self, world: CollisionWorld, m: Motion, traj: JointTrajectory) -> None:
+    def check_contact_depth(
+        self, world: CollisionWorld, m: Motion, q_first: np.ndarray, q_last: np.ndarray
+    ) -> None:
         """An expected contact (the cup on a part, a part on its board) may touch, not press in.
-        Along a straight line the depth into a convex body is largest at an end: check both."""
+        Along a straight line the depth into a convex body is largest at an end: check both,
+        the motion's first and last joints."""
         for pair in m.allow:
             a, b = sorted(pair)
-            for q in (traj.q[0], traj.q[-1]):
+            for q in (q_first, q_last):
                 depth = world.penetration(q, a, b)
                 if depth > MAX_CONTACT_DEPTH:
                     raise PlanError(
@@ -241,7 +211,7 @@ class Job:
                         f"{MAX_CONTACT_DEPTH * 1e3:g} mm)"
                     )
 
-    def _track(self, world: CollisionWorld | None, a: Action, after: PlanState) -> None:
+    def track(self, world: CollisionWorld | None, a: Action, after: PlanState) -> None:
         """Keep the collision world's held parts in step with vacuum actions."""
         if world is None or a.part is None:
             return
@@ -250,6 +220,20 @@ class Job:
             world.attach(a.part, after.held[a.tool].T_e_part)
         elif a.kind == "vacuum_off":
             world.detach(a.part, self.planner.snapshot.resolve(WORLD, BASE) @ after.placed[a.part])
+
+    def action(
+        self, world: CollisionWorld | None, item: Action, q: np.ndarray, after: PlanState
+    ) -> tuple[Timed, np.ndarray]:
+        """An action planned at joints `q`: a calibration's check (its stage plans its moves and
+        their robot time), a vacuum switch tracked in the world; the joints after it."""
+        self.track(world, item, after)
+        if item.kind != "calibrate":
+            return Timed(item), q
+        clock = RobotClock()
+        context = StageContext(self.db, self.robot, None, q, self._path_checker(world), clock=clock)
+        end = get_stage(item.stage or "").check(item.options, context)
+        q_end = q if end is None else np.asarray(end, dtype=float)
+        return Timed(item, robot_time=clock.seconds, q_from=context.q), q_end
 
     def plan_step(
         self, index: int, state: PlanState, world: CollisionWorld | None
@@ -264,24 +248,13 @@ class Job:
         for item in planned.items:
             try:
                 if isinstance(item, Motion):
-                    traj = self._time(item, q)
+                    traj = self.time_motion(item, q)
                     self._collide(world, item, traj)
                     q = traj.goal
                     timed.append(Timed(item, traj))
                 else:
-                    clock = None
-                    if item.kind == "calibrate":
-                        clock = RobotClock()
-                        context = StageContext(
-                            self.db, self.robot, None, q, self._path_checker(world), clock=clock
-                        )
-                        end = get_stage(item.stage or "").check(item.options, context)
-                        q = q if end is None else np.asarray(end, dtype=float)
-                    self._track(world, item, after)
-                    if clock is None:
-                        timed.append(Timed(item))
-                    else:
-                        timed.append(Timed(item, robot_time=clock.seconds, q_from=context.q))
+                    t, q = self.action(world, item, q, after)
+                    timed.append(t)
             except RoblineError as exc:
                 if isinstance(exc, PlanError) and exc.mark is not None:
                     raise
@@ -295,23 +268,19 @@ class Job:
     def plan(self, q0: np.ndarray) -> Plan:
         """Plan and check the whole script from joints `q0`; every error is collected.
 
-        The paths are collision-checked all at once after planning (`CollisionWorld.
-        deferring` and `certify`). If that cannot certify every one free, the job is planned
-        again with each path checked as it is planned, so that the first collision and
-        everything planned after it are reported exactly as then."""
+        First all at once (`robline.job.at_once`: every step planned, then every motion
+        timed and every path bounded together); if that fails anywhere, step by step, each
+        motion timed and checked as it is planned, which reports every error where it
+        arises."""
         self.profile.clear()
         world = self._fresh_world()
-        if world is None:
-            return self._plan(q0, None)
-        with world.deferring() as paths:
-            plan = self._plan(q0, world)
-        t0 = time.perf_counter()
-        free = world.certify(paths)
-        self.profile["collision"] += time.perf_counter() - t0
-        if free:
-            return Plan(plan.steps, plan.errors, dict(self.profile))
-        log.info("a deferred path may collide: planning again, path by path")
-        return self._plan(q0, self._fresh_world())
+        if world is not None:
+            plan = plan_at_once(self, q0, world)
+            if plan is not None:
+                return plan
+            log.info("the plan at once failed: planning step by step")
+            world = self._fresh_world()
+        return self._plan(q0, world)
 
     def _plan(self, q0: np.ndarray, world: CollisionWorld | None) -> Plan:
         errors: list[PlanError] = []
@@ -501,7 +470,7 @@ def stage_path_checker(
     def check(Q: np.ndarray, label: str) -> None:
         t0 = time.perf_counter()
         start = list(world.check(Q[0]).pairs)
-        hit = world.check_path(Q, ignore=start, defer=False)  # stages route by the answer
+        hit = world.check_path(Q, ignore=start)
         end = world.check(Q[-1]) if start and hit is None else None
         if profile is not None:
             profile["collision"] += time.perf_counter() - t0

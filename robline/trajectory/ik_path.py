@@ -76,7 +76,7 @@ class LineIK:
         T_m_e: np.ndarray = (T.reshape(4 * n, 4) @ self.T_tcf_e).reshape(n, 4, 4)
         return T_m_e
 
-    def _solve_one(self, T: np.ndarray, seed: np.ndarray, u: float) -> IKSolution:
+    def solve_one(self, T: np.ndarray, seed: np.ndarray, u: float) -> IKSolution:
         try:
             return self.solver.solve(T, seed, self.configuration)
         except IKError as exc:
@@ -89,7 +89,7 @@ class LineIK:
     def start(self, q0: np.ndarray) -> Configuration:
         """The branch of the start configuration q0 (TrajectoryError if q0 is not on the
         requested branch)."""
-        sol = self._solve_one(self.line.T0 @ self.T_tcf_e, q0, 0.0)
+        sol = self.solve_one(self.line.T0 @ self.T_tcf_e, q0, 0.0)
         if self.configuration is not None and np.max(np.abs(sol.q - q0)) > LINE_START_Q_TOL:
             raise TrajectoryError(
                 f"{self.line}: the start configuration is not on the requested branch "
@@ -125,7 +125,7 @@ class LineIK:
         q = np.empty((len(T), len(q0)))
         q[0] = q0
         q[1:] = b.q
-        end = self._solve_one(T[-1], q[-2], 1.0)
+        end = self.solve_one(T[-1], q[-2], 1.0)
         if end.configuration != conf0 or np.max(np.abs(end.q - q[-1])) > LINE_IK_AGREE_TOL:
             return None
         return q
@@ -139,7 +139,7 @@ class LineIK:
         prev = q0
         check = self.configuration is None
         for i in range(1, len(T)):
-            sol = self._solve_one(T[i], prev, float(u[i]))
+            sol = self.solve_one(T[i], prev, float(u[i]))
             if check and sol.configuration != conf0:
                 raise self._flip(float(u[i - 1]), float(u[i]), conf0, sol.configuration)
             q[i] = prev = sol.q
@@ -171,7 +171,7 @@ class LineIK:
         check = self.configuration is None
         while (ub - ua) * self.length > BISECT_RESOLUTION:
             um = 0.5 * (ua + ub)
-            sol = self._solve_one(self.flange_poses(np.array([um]))[0], qa, um)
+            sol = self.solve_one(self.flange_poses(np.array([um]))[0], qa, um)
             if check and sol.configuration != conf0:
                 raise self._flip(ua, ub, conf0, sol.configuration)
             d1 = float(np.max(np.abs(sol.q - qa)))

@@ -34,6 +34,7 @@ from __future__ import annotations
 import math
 import weakref
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -41,7 +42,12 @@ from robline.errors import TrajectoryError
 from robline.geometry import pose_error
 from robline.robot.ik import Configuration, IKSolver
 from robline.robot.model import JointLimits, RobotModel
-from robline.tolerances import LINE_START_ANGLE_TOL, LINE_START_POSITION_TOL, POSE_RIGID_TOL
+from robline.tolerances import (
+    LINE_IK_AGREE_TOL,
+    LINE_START_ANGLE_TOL,
+    LINE_START_POSITION_TOL,
+    POSE_RIGID_TOL,
+)
 from robline.trajectory.check import finite_rates
 from robline.trajectory.fkbatch import BatchFK
 from robline.trajectory.ik_path import LineIK
@@ -77,7 +83,7 @@ MAX_ATTEMPTS = 8
 _fk_cache: weakref.WeakKeyDictionary[RobotModel, BatchFK] = weakref.WeakKeyDictionary()
 
 
-def _batch_fk(robot: RobotModel) -> BatchFK:
+def batch_fk(robot: RobotModel) -> BatchFK:
     fk = _fk_cache.get(robot)
     if fk is None:
         fk = _fk_cache[robot] = BatchFK(robot)
@@ -122,6 +128,117 @@ def _positive(value: float, what: str) -> float:
     return v
 
 
+@dataclass(frozen=True)
+class LineRequest:
+    """The arguments of one `plan_line_move` (its docstring), for `plan_line_moves`."""
+
+    T_m_tcf0: np.ndarray
+    T_m_tcf1: np.ndarray
+    T_e_tcf: np.ndarray
+    q0: np.ndarray
+    limits: JointLimits
+    speed: float
+    angular_speed: float = ANGULAR_SPEED
+    accel: float = LINE_ACCEL
+    jerk: float = LINE_JERK
+    scale: float = 1.0
+    dt: float = SAMPLE_DT
+    path_tolerance: float = PATH_TOLERANCE
+    configuration: Configuration | None = None
+    q_goal: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class PreparedLine:
+    """A line checked and ready to sample: its geometry, IK, start branch and rate limits."""
+
+    request: LineRequest
+    line: StraightLine
+    length: float
+    ik: LineIK
+    q0: np.ndarray
+    conf0: Configuration
+    vel: np.ndarray
+    acc: np.ndarray
+    jrk: np.ndarray
+    p_e: np.ndarray
+
+    def sample(self, factor: float, step: float) -> tuple[np.ndarray, np.ndarray] | None:
+        """Sample times t [s] and path fractions u at speed `factor` every `step` [s]; None
+        when Ruckig's duration rounds to 0 (already there)."""
+        r = self.request
+        prof = time_rest_to_rest(
+            np.zeros(1),
+            np.array([self.length]),
+            np.array([r.speed * factor]),
+            np.array([r.accel * factor**2]),
+            np.array([r.jerk * factor**3]),
+        )
+        t = sample_times(prof.duration, step)
+        if len(t) < 2:
+            return None
+        s, _, _ = prof.sample(t)
+        u = np.minimum(s[:, 0] * (1.0 / self.length), 1.0)  # rounding may pass 1 by an ulp
+        u[0], u[-1] = 0.0, 1.0
+        return t, u
+
+    def end_at_goal(self, q: np.ndarray) -> np.ndarray:
+        """q with its last sample the requested `q_goal`, which must agree with it (the line's
+        own IK there) within LINE_IK_AGREE_TOL."""
+        goal = self.request.q_goal
+        if goal is None:
+            return q
+        off = float(np.max(np.abs(q[-1] - goal)))
+        if off > LINE_IK_AGREE_TOL:
+            raise TrajectoryError(
+                f"{self.line} ends {off:.3g} (rad | m) from its planned goal joints: the goal "
+                "is on another branch or turn than the line reaches",
+                where=self.line.where(1.0),
+                u=1.0,
+            )
+        q[-1] = goal
+        return q
+
+
+def stay(q0: np.ndarray) -> JointTrajectory:
+    """The one-sample trajectory of a line that is already at its end."""
+    z = np.zeros((1, len(q0)))
+    return JointTrajectory(np.zeros(1), q0[None, :].copy(), z, z.copy(), "line")
+
+
+def prepare(solver: IKSolver, r: LineRequest) -> PreparedLine | JointTrajectory:
+    """Check a line's arguments and set it up (a one-sample trajectory if it is already at
+    its end); raises TrajectoryError (`plan_line_move`)."""
+    check_scale_dt(r.scale, r.dt)
+    speed = _positive(r.speed, "line speed [m/s]")
+    angular_speed = _positive(r.angular_speed, "line angular speed [rad/s]")
+    _positive(r.accel, "line acceleration [m/s^2]")
+    _positive(r.jerk, "line jerk [m/s^3]")
+    _positive(r.path_tolerance, "path tolerance [m]")
+    robot = solver.robot
+    q0 = check_joints(r.q0, r.limits, "line start")
+    T_e_tcf = _rigid(r.T_e_tcf, "T_e_tcf")
+    T_m_tcf1 = _rigid(r.T_m_tcf1, "the line's end T_m_tcf1")
+    T_start = robot.fk(q0) @ T_e_tcf
+    dp, da = pose_error(T_start, _rigid(r.T_m_tcf0, "the line's start T_m_tcf0"))
+    if dp > LINE_START_POSITION_TOL or da > LINE_START_ANGLE_TOL:
+        raise TrajectoryError(
+            f"a line must start where the robot is: T_m_tcf0 is {dp * 1e3:.6f} mm and "
+            f"{math.degrees(da):.6f}° from FK(q0)·T_e_tcf (allowed {LINE_START_POSITION_TOL * 1e3} "
+            "mm, 1e-6 rad); plan the line from the previous motion's end pose",
+            u=0.0,
+        )
+    line = StraightLine(T_start, T_m_tcf1)
+    rho = speed / angular_speed
+    length = max(line.length, rho * line.angle)
+    if length <= ZERO_LENGTH:  # already there (within rounding): one sample
+        return stay(q0)
+    ik = LineIK(solver, line, T_e_tcf, length, r.configuration)
+    conf0 = ik.start(q0)
+    vel, acc, jrk = check_rate_limits(r.limits, r.scale)
+    return PreparedLine(r, line, length, ik, q0, conf0, vel, acc, jrk, T_e_tcf[:3, 3])
+
+
 def plan_line_move(
     solver: IKSolver,
     T_m_tcf0: np.ndarray,
@@ -137,6 +254,7 @@ def plan_line_move(
     dt: float = SAMPLE_DT,
     path_tolerance: float = PATH_TOLERANCE,
     configuration: Configuration | None = None,
+    q_goal: np.ndarray | None = None,
 ) -> JointTrajectory:
     """A rest-to-rest straight TCF line from `T_m_tcf0` (= FK(q0)·T_e_tcf) to `T_m_tcf1`.
 
@@ -144,59 +262,47 @@ def plan_line_move(
     start joints `q0` [rad|m], the joint `limits`, path `speed` [m/s],
     `angular_speed` [rad/s], `accel` [m/s²], `jerk` [m/s³], speed `scale` in (0, 1],
     sample period `dt` [s], `path_tolerance` [m], and optionally the branch to keep
-    (default: q0's own). Samples every dt (possibly refined) plus the exact end,
-    where FK(q) is T_m_tcf1; `kind` "line". Raises TrajectoryError (module docstring).
+    (default: q0's own) and the planned goal joints `q_goal` (the last sample is set to
+    them, as a joint move ends exactly at its goal; they must agree with the line's IK
+    there within LINE_IK_AGREE_TOL). Samples every dt (possibly refined) plus the exact
+    end, where FK(q) is T_m_tcf1; `kind` "line". Raises TrajectoryError (module docstring).
     """
-    check_scale_dt(scale, dt)
-    speed = _positive(speed, "line speed [m/s]")
-    angular_speed = _positive(angular_speed, "line angular speed [rad/s]")
-    accel = _positive(accel, "line acceleration [m/s^2]")
-    jerk = _positive(jerk, "line jerk [m/s^3]")
-    path_tolerance = _positive(path_tolerance, "path tolerance [m]")
-    robot = solver.robot
-    q0 = check_joints(q0, limits, "line start")
-    T_e_tcf = _rigid(T_e_tcf, "T_e_tcf")
-    T_m_tcf1 = _rigid(T_m_tcf1, "the line's end T_m_tcf1")
-    T_start = robot.fk(q0) @ T_e_tcf
-    dp, da = pose_error(T_start, _rigid(T_m_tcf0, "the line's start T_m_tcf0"))
-    if dp > LINE_START_POSITION_TOL or da > LINE_START_ANGLE_TOL:
-        raise TrajectoryError(
-            f"a line must start where the robot is: T_m_tcf0 is {dp * 1e3:.6f} mm and "
-            f"{math.degrees(da):.6f}° from FK(q0)·T_e_tcf (allowed {LINE_START_POSITION_TOL * 1e3} "
-            "mm, 1e-6 rad); plan the line from the previous motion's end pose",
-            u=0.0,
-        )
-    line = StraightLine(T_start, T_m_tcf1)
-    rho = speed / angular_speed
-    length = max(line.length, rho * line.angle)
-    if length <= ZERO_LENGTH:  # already there (within rounding): one sample
-        z = np.zeros((1, len(q0)))
-        return JointTrajectory(np.zeros(1), q0[None, :].copy(), z, z.copy(), "line")
-    ik = LineIK(solver, line, T_e_tcf, length, configuration)
-    conf0 = ik.start(q0)
-    vel, acc, jrk = check_rate_limits(limits, scale)
-    p_e = T_e_tcf[:3, 3]
-    factor, step, refinements = scale, dt, 0
+    request = LineRequest(
+        np.asarray(T_m_tcf0),
+        np.asarray(T_m_tcf1),
+        np.asarray(T_e_tcf),
+        np.asarray(q0),
+        limits,
+        speed,
+        angular_speed,
+        accel,
+        jerk,
+        scale,
+        dt,
+        path_tolerance,
+        configuration,
+        None if q_goal is None else np.asarray(q_goal, dtype=float),
+    )
+    return _plan(solver, request)
+
+
+def _plan(solver: IKSolver, request: LineRequest) -> JointTrajectory:
+    """`plan_line_move` of one request: attempts with refinements and retimings."""
+    ln = prepare(solver, request)
+    if isinstance(ln, JointTrajectory):
+        return ln
+    line, limits = ln.line, request.limits
+    factor, step, refinements = request.scale, request.dt, 0
     for _ in range(MAX_ATTEMPTS):
-        prof = time_rest_to_rest(
-            np.zeros(1),
-            np.array([length]),
-            np.array([speed * factor]),
-            np.array([accel * factor**2]),
-            np.array([jerk * factor**3]),
-        )
-        t = sample_times(prof.duration, step)
-        if len(t) < 2:  # Ruckig's duration rounds to 0: already there
-            z = np.zeros((1, len(q0)))
-            return JointTrajectory(np.zeros(1), q0[None, :].copy(), z, z.copy(), "line")
-        s, _, _ = prof.sample(t)
-        u = np.minimum(s[:, 0] * (1.0 / length), 1.0)  # rounding may pass 1 by an ulp
-        u[0], u[-1] = 0.0, 1.0
-        q = ik.solve(u, q0, conf0, vel * (np.diff(t) * JUMP_MARGIN)[:, None])
+        sampled = ln.sample(factor, step)
+        if sampled is None:  # Ruckig's duration rounds to 0: already there
+            return stay(ln.q0)
+        t, u = sampled
+        q = ln.ik.solve(u, ln.q0, ln.conf0, ln.vel * (np.diff(t) * JUMP_MARGIN)[:, None])
         # (b) the TCF between samples: FK at joint-space midpoints
-        dev = line.distance(_batch_fk(robot).positions(0.5 * (q[1:] + q[:-1]), p_e))
+        dev = line.distance(batch_fk(solver.robot).positions(0.5 * (q[1:] + q[:-1]), ln.p_e))
         i = int(np.argmax(dev))
-        if dev[i] > path_tolerance:
+        if dev[i] > request.path_tolerance:
             if refinements < MAX_REFINE:
                 refinements += 1
                 step *= 0.5
@@ -204,20 +310,21 @@ def plan_line_move(
             um = 0.5 * (u[i] + u[i + 1])
             raise TrajectoryError(
                 f"{line}: the TCF leaves the line by {dev[i] * 1e3:.3g} mm (allowed "
-                f"{path_tolerance * 1e3:.3g} mm) between samples at {line.describe(um)}, even "
-                f"sampled every {step * 1e3:.3g} ms: the line passes near a singularity, or "
-                "the tolerance is tighter than sampling can keep",
+                f"{request.path_tolerance * 1e3:.3g} mm) between samples at {line.describe(um)}, "
+                f"even sampled every {step * 1e3:.3g} ms: the line passes near a singularity, "
+                "or the tolerance is tighter than sampling can keep",
                 where=line.where(um),
                 u=um,
             )
         # (c) joint rates, from finite differences of the samples
+        q = ln.end_at_goal(q)
         rates = finite_rates(t, q)
-        k, worst = _rate_factor(rates, vel, acc, jrk)
+        k, worst = rate_factor(rates, ln.vel, ln.acc, ln.jrk)
         if k >= 1.0:
-            qd, qdd = _derivatives(t, rates)
+            qd, qdd = derivatives(t, rates)
             return JointTrajectory(t, q, qd, qdd, "line")
         factor *= k * RETIME_MARGIN
-        if factor < MIN_SPEED_FACTOR * scale:
+        if factor < MIN_SPEED_FACTOR * request.scale:
             quantity, j, ratio, idx = worst
             ui = float(u[min(idx, len(u) - 1)])
             raise TrajectoryError(
@@ -236,7 +343,7 @@ def plan_line_move(
     )
 
 
-def _derivatives(
+def derivatives(
     t: np.ndarray, rates: tuple[np.ndarray, np.ndarray, np.ndarray]
 ) -> tuple[np.ndarray, np.ndarray]:
     """qd, qdd at the samples from the finite rates (check.finite_rates): qd_i the
@@ -256,7 +363,7 @@ def _derivatives(
     return qd, qdd
 
 
-def _rate_factor(
+def rate_factor(
     rates: tuple[np.ndarray, np.ndarray, np.ndarray],
     vel: np.ndarray,
     acc: np.ndarray,

@@ -18,6 +18,7 @@ from robline.robot.chain import JointFrames
 from robline.robot.collision import CollisionWorld
 from robline.robot.collision.bounds import capsule_capsule, cover_of, sphere_box
 from robline.robot.collision.reach import never_within
+from robline.robot.collision.sweep import PathQuery
 from robline.robot.model import load_robot
 from robline.task import parse_task
 
@@ -27,61 +28,56 @@ CELLS = ROOT / "cells"
 SEED = 20261225
 #: random motions per robot (SCARA, UR5, Panda): over 1 000 in all
 RANDOM_MOTIONS = {"scara_assembly.yaml": 600, "ur5_assembly.yaml": 250, "panda_assembly.yaml": 250}
-SAMPLES = 48  #: samples of a random motion
+SAMPLES = 96  #: samples of a random motion (above SWEEP_MIN: bounded, not checked densely)
 #: a bound and coal's distance agree to rounding where both are exact [m]
 EXACT_TOL = 1e-9
 
 
-class Spy:
-    """Every check_path of a job: the dense answer beside the certified one, and whether each
-    deferred batch was certified free."""
-
-    def __init__(self, monkeypatch: pytest.MonkeyPatch) -> None:
-        self.paths = 0
-        self.dense_hits_deferred = 0
-        self.certified: list[bool] = []
-        check, certify = CollisionWorld.check_path, CollisionWorld.certify
-        spy = self
-
-        def check_path(world, Q, ignore=(), dense=False, defer=True):  # type: ignore[no-untyped-def]
-            ref = check(world, Q, ignore, dense=True)
-            deferred, world._deferred = world._deferred, None
-            try:
-                fast = check(world, Q, ignore)
-            finally:
-                world._deferred = deferred
-            assert (ref is None) == (fast is None), (ref, fast)
-            if ref is not None:
-                assert fast is not None and fast.index == ref.index
-                assert fast.report.pairs == ref.report.pairs
-                spy.dense_hits_deferred += deferred is not None and defer
-            spy.paths += 1
-            return check(world, Q, ignore, dense, defer)
-
-        def certify_(world, queries):  # type: ignore[no-untyped-def]
-            out = certify(world, queries)
-            spy.certified.append(out)
-            if out:  # certified free: no deferred path collides by the dense check
-                assert spy.dense_hits_deferred == 0
-            spy.dense_hits_deferred = 0
-            return out
-
-        monkeypatch.setattr(CollisionWorld, "check_path", check_path)
-        monkeypatch.setattr(CollisionWorld, "certify", certify_)
+def _trajectories(plan) -> list[np.ndarray]:  # type: ignore[no-untyped-def]
+    return [t.trajectory.q for st in plan.steps for t in st.timed if t.trajectory is not None]
 
 
 @pytest.mark.parametrize("path", TASKS, ids=lambda p: p.name)
-def test_every_path_of_every_shipped_task_agrees_with_the_dense_check(
+def test_every_shipped_task_plans_at_once_as_step_by_step_with_the_dense_check(
     path: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    spy = Spy(monkeypatch)
+    """The plan at once (all paths bounded together, `certify`) is certified free, and is
+    sample for sample the plan made step by step with the dense check at every sample, in
+    which every path's certified answer (`check_path`) is also the dense one."""
+    from robline.job import at_once
+
+    calls = {"at once": 0, "paths": 0}
+    certify, check = CollisionWorld.certify, CollisionWorld.check_path
+
+    def counted(world, queries):  # type: ignore[no-untyped-def]
+        out = certify(world, queries)
+        calls["at once"] += out
+        return out
+
+    monkeypatch.setattr(CollisionWorld, "certify", counted)
     script = parse_task(path)
     with CellDatabase.create(tmp_path / "cell.db", load_cell(script.cell)) as db:
         job = Job(script, db)
-        plan = job.plan(start_joints(job))
-    assert plan.ok, plan.errors
-    assert spy.paths > 10
-    assert spy.certified == [True]  # the whole plan bounded at once, and certified free
+        q0 = start_joints(job)
+        fast = job.plan(q0)
+        assert fast.ok, fast.errors
+        assert calls["at once"] == 1
+
+        def dense(world, Q, ignore=(), dense=False):  # type: ignore[no-untyped-def]
+            ref = check(world, Q, ignore, dense=True)
+            mine = check(world, Q, ignore)
+            assert (ref is None) == (mine is None) and (ref is None or ref.index == mine.index)
+            calls["paths"] += 1
+            return ref
+
+        monkeypatch.setattr(CollisionWorld, "check_path", dense)
+        monkeypatch.setattr(at_once, "plan_at_once", lambda *a: None)
+        monkeypatch.setattr("robline.job.runner.plan_at_once", lambda *a: None)
+        slow = job.plan(q0)
+    assert slow.ok, slow.errors
+    assert calls["paths"] > 10
+    a, b = _trajectories(fast), _trajectories(slow)
+    assert len(a) == len(b) and all(np.array_equal(x, y) for x, y in zip(a, b))
 
 
 def _random_world(
@@ -126,8 +122,7 @@ def test_random_motions_agree_with_the_dense_check(cell: str, tmp_path: Path) ->
         if ref is not None:
             assert fast is not None and (fast.index, fast.report) == (ref.index, ref.report), i
             hits += 1
-        with world.deferring() as queries:
-            world.check_path(Q, ignore)
+        queries = [PathQuery(Q, *world.path_state(ignore))]
         certified = world.certify(queries)
         assert not (certified and ref is not None), i  # no collision missed
         close += ref is None and not certified  # free, but too close for the bounds alone
@@ -234,7 +229,7 @@ def test_scara_arm_and_quill_never_meet_but_a_reaching_tool_may(tmp_path: Path) 
         world = CollisionWorld.from_cell(robot, db)
     sweep = world._sweep
     link1, quill = sweep.row[world._gids["link1"][0]], sweep.row[world._gids["quill_link"][0]]
-    placed = sweep.placed()
+    _, placed = world.path_state()
     j1, j3 = int(sweep.mjoint[link1]), int(sweep.mjoint[quill])
     assert never_within(
         frames,

@@ -27,7 +27,7 @@ tests prove against the dense check on every shipped task and on random motions.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 
 import coal
@@ -57,7 +57,7 @@ class Placed:
     `Sweep.static`), in the base frame: box centres `so`, axes `sR`, half sizes `sh`,
     AABB `slo`, `shi` (3, [3,] S); every placement `place_R`, `place_t` (n, 3, 3), (n, 3);
     `rho`, `cap_rho` (G, nq): how fast [m/rad | 1] a moving geometry's coarse sphere and
-    capsule can move per unit of each joint (`reach.levers`)."""
+    capsule can move per unit of each joint (`reach.levers`); `on`, `enabled`."""
 
     points: np.ndarray
     r: np.ndarray
@@ -72,17 +72,21 @@ class Placed:
     place_t: np.ndarray
     rho: np.ndarray
     cap_rho: np.ndarray
+    #: (K,): the pairs checked (before a path's own ignored ones); (n,): the geometries in use
+    on: np.ndarray
+    enabled: np.ndarray
     #: `Sweep.never`'s answers for this snapshot, by pair
     never: dict[int, bool] = field(default_factory=dict, compare=False)
 
 
 @dataclass(frozen=True)
 class PathQuery:
-    """A path to bound: configurations `Q` (N, nq) [rad|m], the pairs checked on it
-    (indices), the bodies as placed when it was asked."""
+    """A path to bound: configurations `Q` (N, nq) [rad|m], the bodies as placed and the pairs
+    checked when it was asked (`placed.on`), less the pairs it may touch (`ignored`,
+    indices)."""
 
     Q: np.ndarray
-    on: np.ndarray
+    ignored: np.ndarray
     placed: Placed
 
 
@@ -109,6 +113,9 @@ def _ragged(starts: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndar
     return owner, starts[owner] + offset
 
 
+#: a static body wider than this [m] in x or y is tested against every block (the table, the
+#: boards); the others are found by a sweep along x
+LARGE = 0.1
 #: samples per block: the bounds are taken at each block's middle sample, each body grown by
 #: how far it can move within the block; only a block they do not clear is bounded sample by
 #: sample (conservative advancement over fixed steps)
@@ -118,7 +125,7 @@ BLOCK = 8
 class _Batch:
     """The paths of one `Sweep.candidates` call laid end to end, cut into blocks."""
 
-    def __init__(self, queries: Sequence[PathQuery], counts: np.ndarray) -> None:
+    def __init__(self, queries: Sequence[PathQuery], counts: np.ndarray, npairs: int) -> None:
         self.Q = np.concatenate([q.Q for q in queries])
         self.starts = np.r_[0, np.cumsum(counts)[:-1]]
         self.snaps: list[Placed] = []  # distinct snapshots; consecutive paths mostly share one
@@ -141,6 +148,17 @@ class _Batch:
             np.abs(self.Q - self.Q[self.keys[block_of]]), self.block_starts, axis=0
         ).T
         self._stacks: dict[str, np.ndarray] = {}
+        path = np.repeat(np.arange(len(queries)), [len(q.ignored) for q in queries])
+        keys = path * npairs + np.concatenate([q.ignored for q in queries] + [np.zeros(0, int)])
+        self._ignored, self._npairs = np.sort(keys.astype(int)), npairs
+
+    def ignores(self, path: np.ndarray, pair: np.ndarray) -> np.ndarray:
+        """Whether each (path, pair) is one the path may touch (its `ignored`)."""
+        keys = path * self._npairs + pair
+        at = np.searchsorted(self._ignored, keys)
+        hit = at < len(self._ignored)
+        hit[hit] = self._ignored[at[hit]] == keys[hit]
+        return hit
 
     def stack(self, name: str) -> np.ndarray:
         """One field of every snapshot, stacked along a first axis."""
@@ -153,12 +171,19 @@ class Sweep:
     """The bounding volumes of a geometry model's objects, for `candidates` (module docstring).
 
     `first`, `second`: the geometries of each collision pair, in the geometry model's pair
-    order. Call `place(g)` whenever geometry g's placement or geometry changes."""
+    order; `held`: the geometries of held parts (a new placement at every pick). Call
+    `place(g)` whenever geometry g's placement or geometry changes."""
 
     def __init__(
-        self, frames: JointFrames, gm: pin.GeometryModel, first: np.ndarray, second: np.ndarray
+        self,
+        frames: JointFrames,
+        gm: pin.GeometryModel,
+        first: np.ndarray,
+        second: np.ndarray,
+        held: Iterable[int] = (),
     ) -> None:
         self.frames, self.gm = frames, gm
+        self.held = frozenset(int(g) for g in held)  # placed anew at every pick: no `never`
         n = len(gm.geometryObjects)
         self.joint = np.array([int(o.parentJoint) for o in gm.geometryObjects], dtype=int)
         self.first, self.second = np.asarray(first, dtype=int), np.asarray(second, dtype=int)
@@ -177,6 +202,10 @@ class Sweep:
         self.pm = np.where(fm, self.first, self.second)  # the moving one of a pair
         self.ps = np.where(fm, self.second, self.first)  # the static one (or the other moving)
         self.mjoint = self.joint[self.moving]
+        self.pair_of = np.full((n, n), -1)  # the pair of two geometries, either order
+        self.pair_of[self.first, self.second] = np.arange(len(self.first))
+        self.pair_of[self.second, self.first] = np.arange(len(self.first))
+        self.mm = np.flatnonzero(~self.ms)  # the pairs of two moving geometries
         self._groups = [
             (
                 int(j),
@@ -198,6 +227,7 @@ class Sweep:
         nq = frames.model.nq
         self._rho, self._cap_rho = np.zeros((g, nq)), np.zeros((g, nq))
         self._placed: Placed | None = None
+        self._shared = False  # a Placed holds the arrays
         self._data = frames.model.createData()
         self._lever_cache: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
         for gid in range(n):
@@ -222,6 +252,8 @@ class Sweep:
         if pair in placed.never:
             return placed.never[pair]
         a, b = int(self.pm[pair]), int(self.ps[pair])
+        if a in self.held or b in self.held:
+            return False  # a held part: each grip is new, the bisection would not pay
         ra, rb = self.row[a], self.row[b]
         capsules = np.concatenate(
             [
@@ -259,7 +291,7 @@ class Sweep:
         M = self.gm.geometryObjects[gid].placement
         R, t = M.rotation, M.translation
         cv = self.cover(gid)
-        if self._placed is not None:  # a snapshot holds the arrays: change copies of them
+        if self._shared:  # a snapshot holds the arrays: change copies of them
             self._points, self._so, self._sR, self._sh = (
                 self._points.copy(),
                 self._so.copy(),
@@ -274,7 +306,8 @@ class Sweep:
             )
             self._place_R, self._place_t = self._place_R.copy(), self._place_t.copy()
             self._rho, self._cap_rho = self._rho.copy(), self._cap_rho.copy()
-            self._placed = None
+            self._shared = False
+        self._placed = None
         self._place_R[gid], self._place_t[gid] = R, t
         if self.joint[gid] > 0:
             i = self.row[gid]
@@ -311,10 +344,12 @@ class Sweep:
             self._lever_cache[key] = (out[0], out[1])
         return self._lever_cache[key]
 
-    def placed(self) -> Placed:
-        """The bodies as placed now (the same object until a `place`)."""
-        if self._placed is None:
-            self._placed = Placed(
+    def placed(self, on: np.ndarray, enabled: np.ndarray) -> Placed:
+        """The bodies as placed now, with the pairs checked `on` (K,) and the geometries in use
+        `enabled` (n,) (the same object until either changes or a `place`)."""
+        p = self._placed
+        if p is None or not (np.array_equal(p.on, on) and np.array_equal(p.enabled, enabled)):
+            p = self._placed = Placed(
                 self._points,
                 self._r,
                 self._cap_r,
@@ -328,8 +363,11 @@ class Sweep:
                 self._place_t,
                 self._rho,
                 self._cap_rho,
+                on.copy(),
+                enabled.copy(),
             )
-        return self._placed
+            self._shared = True
+        return p
 
     # ---- bounding ---------------------------------------------------------------------------
 
@@ -339,14 +377,8 @@ class Sweep:
         counts = np.array([len(q.Q) for q in queries], dtype=int)
         if not len(queries) or not counts.sum():
             return Candidates(empty, empty, empty)
-        b = _Batch(queries, counts)
-        path = np.repeat(np.arange(len(queries)), [len(q.on) for q in queries])
-        pair = np.concatenate([q.on for q in queries]).astype(int)
-        ms = self.ms[pair]
-        found = [
-            self._static(b, path[ms], pair[ms], threshold),
-            self._moving(b, path[~ms], pair[~ms], threshold),
-        ]
+        b = _Batch(queries, counts, len(self.first))
+        found = [self._static(b, threshold), self._moving(b, threshold)]
         fp = np.concatenate([f[0] for f in found])
         fs = np.concatenate([f[1] for f in found])
         fk = np.concatenate([f[2] for f in found])
@@ -354,10 +386,10 @@ class Sweep:
         fp, fs, fk = fp[order], fs[order], fk[order]
         return Candidates(fp, fs - b.starts[fp], fk)
 
-    def _centres(self, b: _Batch, samples: np.ndarray) -> np.ndarray:
+    def _centres(self, b: _Batch, samples: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(3, G, M): every moving geometry's coarse centre at batch samples `samples`, one
         matrix product per joint as the last snapshot places the bodies, then those placed
-        otherwise where an earlier snapshot holds."""
+        otherwise where an earlier snapshot holds; and the joint frames there (R, t)."""
         R, t = self.frames.frames(b.Q[samples])
         C = np.empty((3, len(self.moving), len(samples)))
         base = b.snaps[-1].points[:, 0]
@@ -371,74 +403,180 @@ class Sweep:
             for i in moved.tolist() if len(at) else []:
                 j = self.mjoint[i]
                 C[:, i, at] = snap.points[i, 0] @ R[j][:, :, at] + t[j][:, at]
-        return C
+        return C, R, t
 
-    def _static(
-        self, b: _Batch, path: np.ndarray, pair: np.ndarray, threshold: float
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(path, sample in the batch, pair) of the (moving, static) pairs not cleared."""
+    def _static(self, b: _Batch, threshold: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(path, sample in the batch, pair) of the (moving, static) pairs not cleared.
+
+        Per block of samples, each moving geometry in use: its keyframe sphere, grown by how
+        far it can move in the block, as a box; the static bodies whose boxes it meets are
+        found by a sweep along x over every static box the batch's snapshots hold (the few
+        large ones tested against every block), so the work grows with the blocks and the
+        bodies near each, not with blocks times bodies."""
         empty = np.zeros(0, dtype=int)
-        if not len(pair):
+        nsnap = len(b.snaps)
+        Ck, Rk, tk = self._centres(b, b.keys)  # (3, G, B)
+        kb = b.sid[b.block_path]  # each block's snapshot
+        rk = b.stack("r")[kb].T + np.einsum("bgq,qb->gb", b.stack("rho")[kb], b.delta)
+        used = b.stack("enabled")[:, self.moving][kb].T  # (G, B)
+        gq, bq = np.nonzero(used)
+        c, r = Ck[:, gq, bq], rk[gq, bq] + threshold
+        qlo, qhi = c - r, c + r
+        # every distinct static box over the snapshots: (static row, first, last snapshot)
+        slo, shi = b.stack("slo"), b.stack("shi")  # (nsnap, 3, S)
+        same = np.ones((nsnap, slo.shape[2]), dtype=bool)
+        same[0] = False
+        if nsnap > 1:
+            same[1:] = np.all((slo[1:] == slo[:-1]) & (shi[1:] == shi[:-1]), axis=1)
+        vk, vs = np.nonzero(~same)  # a version starts at snapshot vk for static row vs
+        order = np.lexsort((vk, vs))
+        vk, vs = vk[order], vs[order]
+        last = np.r_[vk[1:] - 1, 0]
+        last[np.r_[vs[1:] != vs[:-1], True]] = nsnap - 1
+        vlo, vhi = slo[vk, :, vs].T, shi[vk, :, vs].T  # (3, V)
+        big = np.any(vhi[:2] - vlo[:2] > LARGE, axis=0)
+        # candidate (query, version): the large ones per path first, then in its blocks; the
+        # small ones swept along x
+        qi, vi = [], []
+        bigv = np.flatnonzero(big)
+        if len(bigv):
+            q2, v2 = self._large(b, Ck, rk, used, bigv, (vk, vs, last, vlo, vhi), threshold)
+            qi.append(q2)
+            vi.append(v2)
+        small = np.flatnonzero(~big)
+        if len(small):  # the queries that reach the small bodies' hull, swept along x
+            ulo, uhi = vlo[:, small].min(axis=1), vhi[:, small].max(axis=1)
+            reach = np.flatnonzero(np.all((qlo <= uhi[:, None]) & (qhi >= ulo[:, None]), axis=0))
+            small = small[np.argsort(vlo[0, small])]
+            xs, width = vlo[0, small], float((vhi[0, small] - vlo[0, small]).max())
+            a0 = np.searchsorted(xs, qlo[0, reach] - width, "left")
+            a1 = np.searchsorted(xs, qhi[0, reach], "right")
+            q2, j = _ragged(a0, np.maximum(a1 - a0, 0))
+            qi.append(reach[q2])
+            vi.append(small[j])
+        if not qi:
             return empty, empty, empty
-        g, s, k = self.row[self.pm[pair]], self.srow[self.ps[pair]], b.sid[path]
-        # (1) keyframes: the coarse sphere at each block's middle sample, grown by how far
-        # it can move within the block (ρ · the joints' largest change from there)
-        Ck = self._centres(b, b.keys)  # (3, G, B)
-        rk = b.stack("r")[b.sid[b.block_path]].T + np.einsum(
-            "bgq,qb->gb", b.stack("rho")[b.sid[b.block_path]], b.delta
-        )  # (G, B)
-        lo = np.minimum.reduceat(Ck - rk, b.path_block_start, axis=2)[:, g, path] - threshold
-        hi = np.maximum.reduceat(Ck + rk, b.path_block_start, axis=2)[:, g, path] + threshold
-        slo, shi = b.stack("slo")[k, :, s].T, b.stack("shi")[k, :, s].T
-        near = np.flatnonzero(np.all((lo <= shi) & (hi >= slo), axis=0))
-        if not len(near):
+        qv, vv = np.concatenate(qi), np.concatenate(vi)
+        kq = kb[bq[qv]]
+        meet = np.all((qlo[:, qv] <= vhi[:, vv]) & (qhi[:, qv] >= vlo[:, vv]), axis=0)
+        meet &= (vk[vv] <= kq) & (kq <= last[vv])  # that box is the static's at this snapshot
+        qv, vv, kq = qv[meet], vv[meet], kq[meet]
+        g, srow, blk = gq[qv], vs[vv], bq[qv]
+        pair = self.pair_of[self.moving[g], self.static[srow]]
+        path = b.block_path[blk]
+        ok = pair >= 0
+        ok[ok] = b.stack("on")[kq[ok], pair[ok]] & ~b.ignores(path[ok], pair[ok])
+        g, srow, blk, kq, pair, path = g[ok], srow[ok], blk[ok], kq[ok], pair[ok], path[ok]
+        if not len(g):
             return empty, empty, empty
-        path, pair, g, s, k = path[near], pair[near], g[near], s[near], k[near]
         so, sR, sh = b.stack("so"), b.stack("sR"), b.stack("sh")
-        e, blk = _ragged(b.path_block_start[path], b.path_blocks[path])
-        ke, se, ge = k[e], s[e], g[e]
-        d = sphere_box(
-            Ck[:, ge, blk],
-            rk[ge, blk],
-            so[ke, :, se].T,
-            sR[ke, :, :, se].transpose(1, 2, 0),
-            sh[ke, :, se].T,
+        boxes = so[kq, :, srow].T, sR[kq, :, :, srow].transpose(1, 2, 0), sh[kq, :, srow].T
+        close = sphere_box(Ck[:, g, blk], rk[g, blk], *boxes) <= threshold
+        # where the coarse sphere does not clear it, the fine spheres grown as much
+        grow = rk[g, blk] - b.stack("r")[kq, g]
+        close[close] = self._fine_close(
+            b,
+            Rk,
+            tk,
+            blk[close],
+            g[close],
+            kq[close],
+            [x[..., close] for x in boxes],
+            grow[close],
+            threshold,
         )
-        close = d <= threshold
-        e, blk = e[close], blk[close]
-        if not len(e):
+        g, srow, blk, kq, pair, path = (
+            g[close],
+            srow[close],
+            blk[close],
+            kq[close],
+            pair[close],
+            path[close],
+        )
+        if not len(g):
             return empty, empty, empty
-        # (2) the samples of the blocks not cleared: coarse sphere, then fine spheres
-        f, m = _ragged(b.block_starts[blk], b.block_counts[blk])
-        e = e[f]
+        # the samples of the blocks not cleared: coarse sphere, then fine spheres
+        e, m = _ragged(b.block_starts[blk], b.block_counts[blk])
         samples, inverse = np.unique(m, return_inverse=True)
-        C = self._centres(b, samples)
-        ke, se, ge = k[e], s[e], g[e]
-        so_e, sR_e, sh_e = so[ke, :, se].T, sR[ke, :, :, se].transpose(1, 2, 0), sh[ke, :, se].T
-        close = sphere_box(C[:, ge, inverse], b.stack("r")[ke, ge], so_e, sR_e, sh_e) <= threshold
-        e, m, so_e, sR_e, sh_e = (
-            e[close],
-            m[close],
-            so_e[:, close],
-            sR_e[:, :, close],
-            sh_e[:, close],
-        )
+        C, R, t = self._centres(b, samples)
+        ge, ke, se = g[e], kq[e], srow[e]
+        boxes = so[ke, :, se].T, sR[ke, :, :, se].transpose(1, 2, 0), sh[ke, :, se].T
+        close = sphere_box(C[:, ge, inverse], b.stack("r")[ke, ge], *boxes) <= threshold
+        e, m, inverse = e[close], m[close], inverse[close]
         if not len(e):
             return empty, empty, empty
-        R, t = self.frames.frames(b.Q[m])
-        keep = np.zeros(len(e), dtype=bool)
-        key = g[e] * len(b.snaps) + k[e]
+        near = [x[..., close] for x in boxes]
+        keep = self._fine_close(b, R, t, inverse, g[e], kq[e], near, np.zeros(len(e)), threshold)
+        return path[e[keep]], m[keep], pair[e[keep]]
+
+    def _fine_close(
+        self,
+        b: _Batch,
+        R: np.ndarray,
+        t: np.ndarray,
+        cols: np.ndarray,
+        g: np.ndarray,
+        k: np.ndarray,
+        boxes: list[np.ndarray],
+        grow: np.ndarray,
+        threshold: float,
+    ) -> np.ndarray:
+        """Per entry: moving geometry row g's fine spheres (as snapshot k places them, each grown
+        by `grow` [m]) at the frames' column `cols`, against its box (centres, axes, half sizes
+        per entry): True where they do not clear it."""
+        so, sR, sh = boxes
+        out = np.zeros(len(g), dtype=bool)
+        nsnap = len(b.snaps)
+        key = g * nsnap + k
         for u in np.unique(key).tolist():
             sel = np.flatnonzero(key == u)
-            gi, ki = divmod(u, len(b.snaps))
+            gi, ki = divmod(u, nsnap)
             centres, radii = b.snaps[ki].fine[gi]
-            j = self.mjoint[gi]
-            F = np.matmul(centres, R[j][:, :, sel]) + t[j][:, None, sel]  # (3, F, n)
+            j, c = self.mjoint[gi], cols[sel]
+            F = np.matmul(centres, R[j][:, :, c]) + t[j][:, None, c]  # (3, F, n)
             d = sphere_box(
-                F, radii[:, None], so_e[:, None, sel], sR_e[:, :, None, sel], sh_e[:, None, sel]
+                F,
+                radii[:, None] + grow[sel],
+                so[:, None, sel],
+                sR[:, :, None, sel],
+                sh[:, None, sel],
             )
-            keep[sel] = (d <= threshold).any(axis=0)
-        return path[e[keep]], m[keep], pair[e[keep]]
+            out[sel] = (d <= threshold).any(axis=0)
+        return out
+
+    def _large(
+        self,
+        b: _Batch,
+        Ck: np.ndarray,
+        rk: np.ndarray,
+        used: np.ndarray,
+        bigv: np.ndarray,
+        versions: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+        threshold: float,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(query, version) of the large static versions `bigv` that a moving geometry's block
+        box may meet: (path, geometry, version) by the path's swept box first, then its
+        blocks. A query is a nonzero of `used` (G, B), in `np.nonzero`'s order; `versions`:
+        each version's first snapshot, static row, last snapshot, box low and high."""
+        vk, vs, last, vlo, vhi = versions
+        npath, G = len(b.starts), len(self.moving)
+        lo = np.minimum.reduceat(Ck - rk, b.path_block_start, axis=2) - threshold  # (3, G, P)
+        hi = np.maximum.reduceat(Ck + rk, b.path_block_start, axis=2) + threshold
+        grid = np.meshgrid(np.arange(npath), np.arange(G), bigv, indexing="ij")
+        p, g, v = (x.ravel() for x in grid)
+        k = b.sid[p]
+        pair = self.pair_of[self.moving[g], self.static[vs[v]]]
+        ok = (pair >= 0) & (vk[v] <= k) & (k <= last[v])
+        p, g, v, k, pair = p[ok], g[ok], v[ok], k[ok], pair[ok]
+        ok = b.stack("on")[k, pair] & ~b.ignores(p, pair)
+        ok &= np.all((lo[:, g, p] <= vhi[:, v]) & (hi[:, g, p] >= vlo[:, v]), axis=0)
+        p, g, v = p[ok], g[ok], v[ok]
+        e, blk = _ragged(b.path_block_start[p], b.path_blocks[p])
+        index = np.full(used.shape, -1)
+        index[used] = np.arange(int(used.sum()))  # the query of each (geometry, block)
+        q = index[g[e], blk]
+        keep = q >= 0
+        return q[keep], v[e][keep]
 
     def _ends(
         self, R: np.ndarray, t: np.ndarray, rows: np.ndarray, points: np.ndarray
@@ -451,21 +589,28 @@ class Sweep:
         e1 = np.einsum("mij,mj->im", Rm, points[:, 1]) + tm.T
         return e0, e1
 
-    def _moving(
-        self, b: _Batch, path: np.ndarray, pair: np.ndarray, threshold: float
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _moving(self, b: _Batch, threshold: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(path, sample in the batch, pair) of the pairs of two moving geometries not cleared:
         those that cannot meet anywhere in the joint limits (`never`) left out, then capsules
         at the keyframes grown by how far they can move in their block, then per sample."""
         empty = np.zeros(0, dtype=int)
-        npairs = len(self.first)
-        combo = b.sid[path] * npairs + pair  # one answer per snapshot and pair
-        uniq, inverse = np.unique(combo, return_inverse=True)
+        if not len(self.mm):
+            return empty, empty, empty
+        on = b.stack("on")[:, self.mm]  # (nsnap, Kmm)
         never = np.array(
-            [self.never(c % npairs, b.snaps[c // npairs], threshold) for c in uniq.tolist()],
+            [
+                [
+                    self.never(int(k), sn, threshold) if on[i, j] else True
+                    for j, k in enumerate(self.mm.tolist())
+                ]
+                for i, sn in enumerate(b.snaps)
+            ],
             dtype=bool,
-        )
-        keep = ~never[inverse]
+        ).reshape(len(b.snaps), len(self.mm))
+        live = on & ~never
+        path, j = np.nonzero(live[b.sid])  # (path, mm pair) checked there
+        pair = self.mm[j]
+        keep = ~b.ignores(path, pair)
         path, pair = path[keep], pair[keep]
         if not len(pair):
             return empty, empty, empty

@@ -23,7 +23,9 @@ AABB broadphase in C++ and stops at the first collision; `check` names the
 pairs only when there is one; `distance` (GJK/EPA, slower) is for margins.
 `check_path` finds a path's first colliding sample with certified bounds, the
 exact check only where they cannot clear a pair (sweep.py; `dense=True` checks
-every sample as `collides` does, the reference it is tested against).
+every sample as `collides` does, the reference it is tested against); `certify`
+bounds many paths at once, each as the world was when it was asked
+(`path_state`).
 
 Robustness (coal 3.0.3): a collision-only query (no contact) may end its GJK at
 a distance of ~1e-6 m for shapes that overlap by millimetres, and report them
@@ -55,7 +57,7 @@ from robline.cell.db import CellDatabase
 from robline.cell.spec import BASE, WORLD
 from robline.errors import CollisionModelError
 from robline.robot.chain import JointFrames
-from robline.robot.collision.sweep import PathQuery, Sweep
+from robline.robot.collision.sweep import PathQuery, Placed, Sweep
 from robline.robot.model import RobotModel
 from robline.robot.shapes import Body, LinkBody, cell_bodies, mounted_tool_body, robot_bodies
 from robline.tolerances import COLLISION_BOUND_SLACK, GJK_SLACK
@@ -63,6 +65,9 @@ from robline.tolerances import COLLISION_BOUND_SLACK, GJK_SLACK
 __all__ = ["CollisionModelError", "CollisionReport", "CollisionWorld", "PathCollision"]
 
 Pair = tuple[str, str]
+#: a path of fewer samples is checked sample by sample: the bounds' fixed cost (about fifty
+#: numpy calls) is more than the dense check's there
+SWEEP_MIN = 64
 _RANK = {"link": 0, "tool": 1, "held": 2, "fixture": 3, "part": 3}  # report order: moving first
 
 
@@ -144,7 +149,6 @@ class CollisionWorld:
         # the database revision the static and tool poses were last read at (None: never)
         self._static_revision: int | None = None
         self._tool_revision: int | None = None
-        self._deferred: list[PathQuery] | None = None
         fl = robot.model.frames[robot.flange_id]
         self._flange_joint, self._T_joint_e = int(fl.parentJoint), fl.placement.homogeneous
         for lb in links:
@@ -260,7 +264,9 @@ class CollisionWorld:
         self._first = np.array([i for i, _ in order], dtype=int)
         self._second = np.array([j for _, j in order], dtype=int)
         self._enabled = np.array([not o.disableCollision for o in self._gm.geometryObjects])
-        self._sweep = Sweep(JointFrames(self._model), self._gm, self._first, self._second)
+        self._sweep = Sweep(
+            JointFrames(self._model), self._gm, self._first, self._second, held=held
+        )
         self._make_data()
 
     def _names(self, i: int, j: int, held: set[int]) -> Pair:
@@ -493,10 +499,13 @@ class CollisionWorld:
         ]
         return CollisionReport(tuple(sorted(set(found))))
 
-    def _query(self, Q: np.ndarray) -> PathQuery:
-        """Path Q with the pairs checked now and the bodies as placed now."""
-        on = np.flatnonzero(self._on & self._enabled[self._first] & self._enabled[self._second])
-        return PathQuery(Q, on, self._sweep.placed())
+    def path_state(self, ignore: Iterable[Pair] = ()) -> tuple[np.ndarray, Placed]:
+        """What a path asked now is checked against: the pairs it may touch (`ignore`, as pair
+        indices) and the bodies as placed and the pairs checked now. With the path's
+        samples, a `PathQuery` for `certify`."""
+        ignored = np.array(sorted(self._ids(self._keys(ignore))), dtype=int)
+        on = self._on & self._enabled[self._first] & self._enabled[self._second]
+        return ignored, self._sweep.placed(on, self._enabled)
 
     @property
     def _threshold(self) -> float:
@@ -505,17 +514,12 @@ class CollisionWorld:
         return self.margin + GJK_SLACK + COLLISION_BOUND_SLACK
 
     def check_path(
-        self,
-        Q: np.ndarray,
-        ignore: Iterable[Pair] = (),
-        dense: bool = False,
-        defer: bool = True,
+        self, Q: np.ndarray, ignore: Iterable[Pair] = (), dense: bool = False
     ) -> PathCollision | None:
         """The first colliding sample of a path `Q` (N, nq) [rad|m], or None if all are free.
         By certified bounds and the exact check where they do not clear a pair (sweep.py);
-        `dense`: the exact check at every sample instead (the same answer, slower). Inside
-        `deferring`, the path is recorded and None returned (`certify` answers later),
-        unless `defer` is False: a caller that decides by the answer asks it now."""
+        `dense`, or a path shorter than `SWEEP_MIN`: the exact check at every sample instead
+        (the same answer)."""
         Q = np.ascontiguousarray(Q, dtype=float)
         if Q.ndim != 2 or Q.shape[1] != self._model.nq:
             raise CollisionModelError(
@@ -523,39 +527,25 @@ class CollisionWorld:
             )
         if not len(Q):
             return None
+        if dense or len(Q) < SWEEP_MIN:
+            samples: Iterable[int] = range(len(Q))
+        else:
+            found = self._sweep.candidates(
+                [PathQuery(Q, *self.path_state(ignore))], self._threshold
+            )
+            samples = found.samples_of(0)
         compute, model, data, bp = pin.computeCollisions, self._model, self._data, self._bp
         with self.allowing(*ignore):
-            if self._deferred is not None and defer and not dense:
-                self._deferred.append(self._query(Q))
-                return None
-            if dense:
-                samples: Iterable[int] = range(len(Q))
-            else:
-                found = self._sweep.candidates([self._query(Q)], self._threshold)
-                samples = found.samples_of(0)
             for i in samples:  # the dense check has the last word on each candidate
                 if compute(model, data, bp, Q[i], True):
                     return PathCollision(i, Q[i].copy(), self._report(Q[i]))
         return None
 
-    @contextmanager
-    def deferring(self) -> Iterator[list[PathQuery]]:
-        """Inside the block, `check_path` records every path with the pairs checked and the
-        bodies placed as they are when it is asked, and answers None (free); the list it
-        yields holds them, for `certify` to bound all at once after the block."""
-        if self._deferred is not None:
-            raise CollisionModelError("deferring blocks do not nest")
-        queries: list[PathQuery] = []
-        self._deferred = queries
-        try:
-            yield queries
-        finally:
-            self._deferred = None
-
     def certify(self, queries: list[PathQuery]) -> bool:
-        """True if no sample of the deferred paths collides: certified bounds for all of them
-        at once, coal's narrowphase where they do not clear a pair. False if one may (the
-        narrowphase says so; check those paths again one by one for the first collision)."""
+        """True if no sample of the paths collides, each with the pairs and bodies it was asked
+        with (`path_state`): certified bounds for all of them at once, coal's narrowphase
+        where they do not clear a pair. False if one may (the narrowphase says so): check
+        those paths one by one for the first collision and its pairs."""
         found = self._sweep.candidates(queries, self._threshold)
         if not len(found.path):
             return True

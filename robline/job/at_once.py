@@ -1,0 +1,145 @@
+"""A whole plan at once: every step planned, then all motions timed and all paths bounded together.
+
+`Job.plan` tries this first. A step's motions do not depend on their timing:
+each starts where the one before was planned to end (a joint move and a line
+both end exactly at their planned goal joints), so the planner can run through
+every step first, keeping the collision world in step with what is held and
+recording, for each motion, the pairs it is checked against and the bodies as
+placed then. The lines are then timed together (`plan_line_moves`), the joint
+moves one by one, and every path is bounded in one pass (`CollisionWorld.
+certify`). Anything that fails (an error in a step, a line the batch leaves to
+be planned alone and that fails then, a path the bounds cannot certify free)
+makes it answer None: the job is then planned step by step, which reports every
+error exactly where and as it arises, and plans the steps after a failed one
+from where that one began.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Protocol
+
+import numpy as np
+
+from robline.errors import RoblineError
+from robline.job.plans import Plan, StepPlan, Timed
+from robline.plan.motion import Action, Motion, PlanState
+from robline.plan.planner import Planner
+from robline.robot.cell_robot import CellRobot
+from robline.robot.collision import CollisionWorld
+from robline.robot.collision.sweep import PathQuery, Placed
+from robline.task.steps import TaskScript
+from robline.trajectory.joint import plan_joint_move
+from robline.trajectory.line import LineRequest
+from robline.trajectory.lines import plan_line_moves
+from robline.trajectory.types import JointTrajectory
+
+__all__ = ["Job", "plan_at_once"]
+
+
+class Job(Protocol):
+    """What planning at once needs of `robline.job.runner.Job`."""
+
+    script: TaskScript
+    planner: Planner
+    robot: CellRobot
+    profile: dict[str, float]
+    dt: float
+
+    def contacts(
+        self, world: CollisionWorld, m: Motion, q_from: np.ndarray
+    ) -> list[tuple[str, str]]: ...
+
+    def check_contact_depth(
+        self, world: CollisionWorld, m: Motion, q_first: np.ndarray, q_last: np.ndarray
+    ) -> None: ...
+
+    def action(
+        self, world: CollisionWorld | None, item: Action, q: np.ndarray, after: PlanState
+    ) -> tuple[Timed, np.ndarray]: ...
+
+    def line_request(self, m: Motion, q_from: np.ndarray) -> LineRequest: ...
+
+    def time_motion(self, m: Motion, q_from: np.ndarray) -> JointTrajectory: ...
+
+
+def plan_at_once(job: Job, q0: np.ndarray, world: CollisionWorld) -> Plan | None:
+    """The whole plan from joints q0 with every motion timed and checked, or None if any
+    step fails anywhere (module docstring). Time goes to `job.profile`."""
+    profile = job.profile
+    try:
+        state = job.planner.initial_state(job.script, np.asarray(q0, dtype=float))
+        steps = []  # (planned, [Timed | (motion, q_from, pairs checked, bodies placed)])
+        for index, step in enumerate(job.script.steps):
+            t0 = time.perf_counter()
+            planned, after = job.planner.plan_step(index, step, state)
+            profile["plan (ik)"] += time.perf_counter() - t0
+            q = state.q
+            items: list[Timed | tuple[Motion, np.ndarray, np.ndarray, Placed]] = []
+            for item in planned.items:
+                if isinstance(item, Motion):
+                    t0 = time.perf_counter()
+                    ignore = job.contacts(world, item, q)
+                    ignored, placed = world.path_state(ignore)
+                    job.check_contact_depth(world, item, q, item.q_goal)
+                    profile["collision"] += time.perf_counter() - t0
+                    items.append((item, q, ignored, placed))
+                    q = item.q_goal
+                else:
+                    timed, q = job.action(world, item, q, after)
+                    items.append(timed)
+            after.q = q
+            steps.append((planned, items))
+            state = after
+        trajectories = _time_all(
+            job, [x for _, items in steps for x in items if isinstance(x, tuple)]
+        )
+    except RoblineError:
+        return None
+    if trajectories is None:
+        return None
+    t0 = time.perf_counter()
+    motions = [x for _, items in steps for x in items if isinstance(x, tuple)]
+    queries = [
+        PathQuery(traj.q, on, placed) for traj, (_, _, on, placed) in zip(trajectories, motions)
+    ]
+    free = world.certify(queries)
+    profile["collision"] += time.perf_counter() - t0
+    if not free:
+        return None
+    timed_of = {id(m[0]): traj for m, traj in zip(motions, trajectories)}
+    out = [
+        StepPlan(
+            planned,
+            [x if isinstance(x, Timed) else Timed(x[0], timed_of[id(x[0])]) for x in items],
+        )
+        for planned, items in steps
+    ]
+    return Plan(out, [], dict(profile))
+
+
+def _time_all(
+    job: Job, motions: list[tuple[Motion, np.ndarray, np.ndarray, Placed]]
+) -> list[JointTrajectory] | None:
+    """Every motion's trajectory: the lines together, a line the batch leaves and the joint
+    moves one by one; None if one fails."""
+    profile, limits = job.profile, job.robot.robot.limits
+    t0 = time.perf_counter()
+    lines = [i for i, (m, *_) in enumerate(motions) if m.kind == "line"]
+    batch = plan_line_moves(
+        job.robot.solver, [job.line_request(motions[i][0], motions[i][1]) for i in lines]
+    )
+    profile["lines (ik)"] += time.perf_counter() - t0
+    out: list[JointTrajectory | None] = [None] * len(motions)
+    for i, traj in zip(lines, batch):
+        out[i] = traj
+    for i, (m, q_from, *_) in enumerate(motions):
+        if out[i] is not None:
+            continue
+        if m.kind == "joint":
+            t0 = time.perf_counter()
+            out[i] = plan_joint_move(q_from, m.q_goal, limits, m.speed, job.dt)
+            profile["ruckig"] += time.perf_counter() - t0
+        else:
+            out[i] = job.time_motion(m, q_from)  # alone: refined, retimed, or its error
+    return [t for t in out if t is not None] if all(t is not None for t in out) else None

@@ -1,0 +1,148 @@
+"""Many straight lines at once: `plan_line_moves` plans each as `plan_line_move` first tries it,
+with the IK, the FK and the rate checks of all of them in one vectorised pass.
+
+A task's lines are short (64 samples for a 10 mm approach) and many (24 in the
+six-part job), so the fixed cost of each numpy call, not the arithmetic, is
+what a line costs: about 90 calls for the IK alone. Here every line is sampled
+and its poses built as `plan_line_move` does, then all samples go to one
+`solve_batch` (each seeded with its own line's start), one FK of the sample
+intervals' midpoints and one set of finite differences, each line's maxima
+taken with `reduceat`. Every value is the same floating-point operation on the
+same operands as in `plan_line_move`, so a line planned here is the line
+planned alone (the tests compare them bit for bit).
+
+A line this pass cannot finish alone is answered None, for the caller to plan
+it with `plan_line_move`, which also reports its error: a line on a requested
+branch or shorter than `BATCH_MIN` samples (the sequential IK), a sample the
+batch cannot solve, a branch change at its end, a joint step that may be a jump,
+the TCF off the line between samples (a refinement), a joint rate beyond its
+limit (a retiming), or bad input.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from robline.errors import TrajectoryError
+from robline.robot.ik import IKSolver
+from robline.tolerances import LINE_IK_AGREE_TOL
+from robline.trajectory.check import finite_rates
+from robline.trajectory.ik_path import BATCH_MIN, has_batch
+from robline.trajectory.line import (
+    JUMP_MARGIN,
+    LineRequest,
+    PreparedLine,
+    batch_fk,
+    derivatives,
+    prepare,
+    rate_factor,
+)
+from robline.trajectory.types import JointTrajectory
+
+__all__ = ["plan_line_moves"]
+
+
+def plan_line_moves(
+    solver: IKSolver, requests: Sequence[LineRequest]
+) -> list[JointTrajectory | None]:
+    """Each request's line as `plan_line_move` plans it, or None where it needs more than the
+    first attempt (module docstring): plan that one with `plan_line_move`."""
+    out: list[JointTrajectory | None] = [None] * len(requests)
+    lines: list[tuple[int, PreparedLine, np.ndarray, np.ndarray]] = []
+    for i, r in enumerate(requests):
+        if r.configuration is not None or not has_batch(solver):
+            continue
+        try:
+            ln = prepare(solver, r)
+            if isinstance(ln, JointTrajectory):
+                out[i] = ln
+                continue
+            sampled = ln.sample(r.scale, r.dt)
+        except TrajectoryError:
+            continue  # planned alone, which reports it
+        if sampled is not None and len(sampled[0]) >= BATCH_MIN:
+            lines.append((i, ln, *sampled))
+    if lines:
+        for i, traj in zip((i for i, *_ in lines), _batch(solver, lines)):
+            out[i] = traj
+    return out
+
+
+def _batch(
+    solver: IKSolver, lines: list[tuple[int, PreparedLine, np.ndarray, np.ndarray]]
+) -> list[JointTrajectory | None]:
+    """The lines' first attempts in one pass; None for a line that fails a check."""
+    counts = np.array([len(t) for _, _, t, _ in lines])
+    starts = np.r_[0, np.cumsum(counts)[:-1]]
+    n, nq = int(counts.sum()), len(lines[0][1].q0)
+    t = np.concatenate([t for _, _, t, _ in lines])
+    T = np.concatenate([ln.ik.flange_poses(u) for _, ln, _, u in lines])
+    q0 = np.array([ln.q0 for _, ln, _, _ in lines])
+    first = np.zeros(n, dtype=bool)
+    first[starts] = True
+    owner = np.repeat(np.arange(len(lines)), counts)  # each sample's line
+    b = solver.solve_batch(T[~first], q0[owner[~first]])
+    q = np.empty((n, nq))
+    q[first], q[~first] = q0, b.q
+    good = np.ones(len(lines), dtype=bool)
+    good[np.unique(owner[~first][~b.ok])] = False
+    # each line's end on its start's branch (one scalar solve, as LineIK does)
+    for k, (_, ln, _, _) in enumerate(lines):
+        if not good[k]:
+            continue
+        last = int(starts[k] + counts[k] - 1)
+        try:
+            end = ln.ik.solve_one(T[last], q[last - 1], 1.0)
+        except TrajectoryError:
+            good[k] = False
+            continue
+        if end.configuration != ln.conf0 or np.max(np.abs(end.q - q[last])) > LINE_IK_AGREE_TOL:
+            good[k] = False
+    # intervals within a line: jumps, the TCF between samples
+    inner = ~first[1:]  # interval i (samples i, i+1) lies within one line
+    h = np.diff(t)
+    vel = np.array([ln.vel for _, ln, _, _ in lines])
+    step = np.abs(np.diff(q, axis=0)) / (vel[owner[1:]] * (h * JUMP_MARGIN)[:, None])
+    jump = inner & (step.max(axis=1) > 1.0)
+    good[np.unique(owner[1:][jump])] = False
+    mid = 0.5 * (q[1:] + q[:-1])
+    dev = np.zeros(n - 1)
+    fk = batch_fk(solver.robot)
+    p_e = np.array([ln.p_e for _, ln, _, _ in lines])
+    for key in np.unique(p_e, axis=0):  # one FK per tool point (usually one)
+        sel = np.flatnonzero(inner & (p_e[owner[1:]] == key).all(axis=1))
+        if not len(sel):
+            continue
+        pts = fk.positions(mid[sel], key)
+        of = owner[1:][sel]
+        p0 = np.array([ln.line.p0 for _, ln, _, _ in lines])[of]
+        direction = np.array([ln.line.direction for _, ln, _, _ in lines])[of]
+        length = np.array([ln.line.length for _, ln, _, _ in lines])[of]
+        d = pts - p0
+        along = np.minimum(np.maximum((d * direction).sum(axis=1), 0.0), length)
+        d -= along[:, None] * direction
+        d *= d
+        dev[sel] = np.sqrt(d.sum(axis=1))
+    tol = np.array([ln.request.path_tolerance for _, ln, _, _ in lines])
+    good[np.unique(owner[1:][inner & (dev > tol[owner[1:]])])] = False
+    return [
+        _finish(ln, t[a : a + c], q[a : a + c].copy()) if good[k] else None
+        for k, ((_, ln, _, _), a, c) in enumerate(zip(lines, starts.tolist(), counts.tolist()))
+    ]
+
+
+def _finish(ln: PreparedLine, t: np.ndarray, q: np.ndarray) -> JointTrajectory | None:
+    """The line's end at its goal, its rates checked and its derivatives (None: beyond a
+    limit, a retiming)."""
+    try:
+        q = ln.end_at_goal(q)
+    except TrajectoryError:
+        return None
+    rates = finite_rates(t, q)
+    k, _ = rate_factor(rates, ln.vel, ln.acc, ln.jrk)
+    if k < 1.0:
+        return None
+    qd, qdd = derivatives(t, rates)
+    return JointTrajectory(t, q, qd, qdd, "line")
