@@ -204,7 +204,7 @@ def test_only_the_cli_builds_a_virtual_cell() -> None:
 def test_the_checks_see_the_whole_package() -> None:
     graph = _graph()
     assert "robline.calibration.registry" in graph
-    assert "robline.calibration.tcf.camera_stage" in graph["robline.calibration.registry"]
+    assert "robline.calibration.tcf.camera_stage" in graph["robline.calibration.registry"]  # lazy
     assert len(MODULES) > 100
     assert _cycles({"a": {"b": 1}, "b": {"c": 1}, "c": {"a": 1}, "d": {"a": 1}}) == [
         ["a", "b", "c"]

@@ -12,7 +12,7 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -21,8 +21,10 @@ from robline.cell.db import CellDatabase
 from robline.control.controller import Controller
 from robline.errors import CalibrationError, RoblineError
 from robline.robot.cell_robot import CellRobot
-from robline.sensors.camera import Camera
-from robline.sensors.tablet import Tablet
+
+if TYPE_CHECKING:  # the sensors (OpenCV) are imported by a stage that reads one
+    from robline.sensors.camera import Camera
+    from robline.sensors.tablet import Tablet
 
 #: `check_path(Q, label)`: raise CalibrationError if the joint path Q (N, nq) [rad | m]
 #: collides with the cell; `label` says which move it is
@@ -95,6 +97,8 @@ class StageContext:
         """The controller's camera `name` for `stage`; a controller that has none (or whose
         sensor of that name is not a camera) is a CalibrationError naming the stage (and
         `hint`, e.g. "; nothing moved")."""
+        from robline.sensors.camera import Camera  # noqa: PLC0415 - OpenCV where it is used
+
         sensor = self._sensor(stage, name, hint)
         if not isinstance(sensor, Camera):
             raise CalibrationError(f"{stage}: the controller's sensor {name!r} is not a camera")
@@ -102,6 +106,8 @@ class StageContext:
 
     def tablet(self, stage: str, name: str, hint: str = "") -> Tablet:
         """The controller's digitizing tablet `name` for `stage` (as `camera`)."""
+        from robline.sensors.tablet import Tablet  # noqa: PLC0415 - with the camera's
+
         sensor = self._sensor(stage, name, hint)
         if not isinstance(sensor, Tablet):
             raise CalibrationError(f"{stage}: the controller's sensor {name!r} is not a tablet")

@@ -1,43 +1,97 @@
 """The calibration stages by name, in the order the paper runs them.
 
 Each stage lives in its method's folder (`tcf/`, `rigid/`, `local_map/`) and imports only
-`robline.calibration.base`; this module imports them all, and nothing below it imports
-this module, so there is no import loop.
+`robline.calibration.base`; this module names them all and imports each when it is first
+asked for, and nothing below it imports this module, so there is no import loop.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 from robline.calibration.base import CalibrationStage
-from robline.calibration.local_map.result import LocalMapResult
-from robline.calibration.local_map.stage import LocalMapStage
 from robline.calibration.results import StageResult
-from robline.calibration.rigid.result import RigidBodyResult
-from robline.calibration.rigid.stage import RigidBodyStage
-from robline.calibration.tcf.camera_result import CameraTcfResult
-from robline.calibration.tcf.camera_stage import CameraTcfStage
-from robline.calibration.tcf.pose_result import CameraPoseResult
-from robline.calibration.tcf.tablet_result import TabletTcfResult
-from robline.calibration.tcf.tablet_stage import TabletTcfStage
-from robline.calibration.tcf.z_result import TcfZResult
-from robline.calibration.tcf.z_stage import TcfZStage
 from robline.errors import CalibrationError
 
-#: stage name -> stage class, in the order the paper runs them
-STAGES: dict[str, type[CalibrationStage]] = {
-    cls.name: cls
-    for cls in (TcfZStage, CameraTcfStage, TabletTcfStage, RigidBodyStage, LocalMapStage)
+# Each stage's module is imported when the stage is first asked for: a check without it
+# does not pay for it. The imports are written out (not by name) so that the layer checks
+# see them.
+
+
+def _tcf_z() -> type[CalibrationStage]:
+    from robline.calibration.tcf.z_stage import TcfZStage  # noqa: PLC0415
+
+    return TcfZStage
+
+
+def _camera_tcf() -> type[CalibrationStage]:
+    from robline.calibration.tcf.camera_stage import CameraTcfStage  # noqa: PLC0415
+
+    return CameraTcfStage
+
+
+def _tablet_tcf() -> type[CalibrationStage]:
+    from robline.calibration.tcf.tablet_stage import TabletTcfStage  # noqa: PLC0415
+
+    return TabletTcfStage
+
+
+def _rigid_body() -> type[CalibrationStage]:
+    from robline.calibration.rigid.stage import RigidBodyStage  # noqa: PLC0415
+
+    return RigidBodyStage
+
+
+def _local_map() -> type[CalibrationStage]:
+    from robline.calibration.local_map.stage import LocalMapStage  # noqa: PLC0415
+
+    return LocalMapStage
+
+
+#: stage name -> its class's loader, in the order the paper runs them
+STAGE_CLASSES: dict[str, Callable[[], type[CalibrationStage]]] = {
+    "tcf_z": _tcf_z,
+    "camera_tcf": _camera_tcf,
+    "tablet_tcf": _tablet_tcf,
+    "rigid_body": _rigid_body,
+    "local_map": _local_map,
 }
 
-#: stage name -> the types of its results (`StageResult`; camera_tcf's by its method)
-RESULTS: dict[str, tuple[type[StageResult], ...]] = {
-    "tcf_z": (TcfZResult,),
-    "camera_tcf": (CameraTcfResult, CameraPoseResult),
-    "tablet_tcf": (TabletTcfResult,),
-    "rigid_body": (RigidBodyResult,),
-    "local_map": (LocalMapResult,),
-}
+#: the stage classes loaded so far (and any a caller registers), by name
+STAGES: dict[str, type[CalibrationStage]] = {}
+
+
+def _results(stage: str) -> tuple[type[StageResult], ...]:
+    """The types of a stage's results (camera_tcf's: the paper's x, y, theta, then the pose)."""
+    # imported when a record is first read, as the stages above
+    if stage == "tcf_z":
+        from robline.calibration.tcf.z_result import TcfZResult  # noqa: PLC0415
+
+        return (TcfZResult,)
+    if stage == "camera_tcf":
+        from robline.calibration.tcf.camera_result import CameraTcfResult  # noqa: PLC0415
+        from robline.calibration.tcf.pose_result import CameraPoseResult  # noqa: PLC0415
+
+        return (CameraTcfResult, CameraPoseResult)
+    if stage == "tablet_tcf":
+        from robline.calibration.tcf.tablet_result import TabletTcfResult  # noqa: PLC0415
+
+        return (TabletTcfResult,)
+    if stage == "rigid_body":
+        from robline.calibration.rigid.result import RigidBodyResult  # noqa: PLC0415
+
+        return (RigidBodyResult,)
+    if stage == "local_map":
+        from robline.calibration.local_map.result import LocalMapResult  # noqa: PLC0415
+
+        return (LocalMapResult,)
+    return ()
+
+
+#: the stages whose results `result_of` reads (`_results`)
+RESULTS = ("tcf_z", "camera_tcf", "tablet_tcf", "rigid_body", "local_map")
+
 
 #: the stages the task language knows of, in the order the paper runs them
 PLANNED_STAGES = ("tcf_z", "camera_tcf", "tablet_tcf", "touch_off", "rigid_body", "local_map")
@@ -45,6 +99,8 @@ PLANNED_STAGES = ("tcf_z", "camera_tcf", "tablet_tcf", "touch_off", "rigid_body"
 
 def get_stage(name: str) -> CalibrationStage:
     """The stage called `name`, or a clear error saying it is unknown or not available yet."""
+    if name not in STAGES and name in STAGE_CLASSES:
+        STAGES[name] = STAGE_CLASSES[name]()
     if name in STAGES:
         return STAGES[name]()
     if name == "touch_off":
@@ -55,7 +111,7 @@ def get_stage(name: str) -> CalibrationStage:
     if name in PLANNED_STAGES:
         raise CalibrationError(
             f"calibration stage {name!r} is not available yet in this version "
-            f"of robline (available: {', '.join(STAGES) or 'none'})"
+            f"of robline (available: {', '.join(dict.fromkeys([*STAGE_CLASSES, *STAGES]))})"
         )
     raise CalibrationError(
         f"unknown calibration stage {name!r}; stages: {', '.join(PLANNED_STAGES)}"
@@ -68,7 +124,7 @@ def result_of(data: Any) -> StageResult | None:
     stage's, or an older robline's record)."""
     if not isinstance(data, dict) or data.get("stage") not in RESULTS:
         return None
-    kinds = RESULTS[data["stage"]]
+    kinds = _results(data["stage"])
     if data["stage"] == "camera_tcf":  # the whole pose, or the paper's x, y, theta
         kinds = kinds[1:] if data.get("method") == "pose" else kinds[:1]
     for kind in kinds:

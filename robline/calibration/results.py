@@ -12,16 +12,30 @@ conversion both ways from the dataclasses' own type hints.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, ClassVar, TypeVar
+from typing import TYPE_CHECKING, Any, ClassVar, TypeVar
 
-import cattrs
 import numpy as np
 
 from robline.errors import CalibrationError
 
-_converter = cattrs.Converter()
-_converter.register_structure_hook(np.ndarray, lambda v, _: np.asarray(v, dtype=float))
-_converter.register_unstructure_hook(np.ndarray, lambda a: a)
+if TYPE_CHECKING:
+    import cattrs
+
+_converters: list[cattrs.Converter] = []
+
+
+def _converter() -> cattrs.Converter:
+    """The one converter, made when a record is first read or written (cattrs is imported
+    then: a check that reads no record does not pay for it)."""
+    if not _converters:
+        import cattrs  # noqa: PLC0415 - a check that reads no record does not pay (50 ms)
+
+        c = cattrs.Converter()
+        c.register_structure_hook(np.ndarray, lambda v, _: np.asarray(v, dtype=float))
+        c.register_unstructure_hook(np.ndarray, lambda a: a)
+        _converters.append(c)
+    return _converters[0]
+
 
 R = TypeVar("R", bound="StageResult")
 
@@ -38,15 +52,17 @@ class StageResult:
 
     def to_data(self) -> dict[str, Any]:
         """The record as the revision stores it (JSON-safe but for numpy arrays)."""
-        data: dict[str, Any] = _converter.unstructure(self)
+        data: dict[str, Any] = _converter().unstructure(self)
         return data
 
     @classmethod
     def from_data(cls: type[R], data: dict[str, Any]) -> R:
         """The result a revision recorded (keys it does not know are ignored);
         CalibrationError if the record is not one of this type (an older robline's)."""
+        import cattrs  # noqa: PLC0415 - as in _converter
+
         try:
-            return _converter.structure(data, cls)
+            return _converter().structure(data, cls)
         except (cattrs.BaseValidationError, KeyError, TypeError, ValueError) as exc:
             raise CalibrationError(
                 f"the revision's record is not a {cls.stage} result this robline reads: {exc}"

@@ -19,7 +19,8 @@ import yaml
 from robline.cli.commands import help_of
 from robline.cli.format import shown_path
 from robline.cli.progress import move_bars
-from robline.cli.reports import plain_json, report
+from robline.cli.reports import plain_json
+from robline.cli.results import report
 from robline.cli.run import add_sim_option, same_cell, virtual_cell_file
 from robline.errors import RoblineError
 

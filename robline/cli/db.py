@@ -342,7 +342,7 @@ def _history(args: argparse.Namespace) -> int:
                     right=[0, 3],
                 )
             )
-            from robline.cli.reports import calibration_summary
+            from robline.cli.results import calibration_summary
 
             stats = [(r.id, calibration_summary(r.data)) for r in revs if r.source == "calibration"]
             for rev, line in stats:

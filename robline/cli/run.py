@@ -606,8 +606,10 @@ def _print_run(result: RunResult, placements: list[Placement], placed_parts: set
     done = [c for r in result.steps for c in r.calibrations]
     if done:
         print("\ncalibrations (robline db history shows them again; --report has every sample):")
+        from robline.calibration.summaries import summary as stage_summary
+
         for rev, stage_result in done:
-            print(f"  rev {rev}: {reports.summary(stage_result)}")
+            print(f"  rev {rev}: {stage_summary(stage_result)}")
     from robline.compensation.regions import summary
 
     targets = [c for r in result.steps for c in r.targets]

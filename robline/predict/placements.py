@@ -31,15 +31,12 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
 from robline.calibration.base import StageContext
-from robline.calibration.local_map.plan import plan_map
-from robline.calibration.local_map.result import LocalMapResult
 from robline.calibration.registry import result_of
-from robline.calibration.rigid.plan import plan_rigid
 from robline.cell.db import CellDatabase
 from robline.cell.spec import BASE, FLANGE
 from robline.errors import RoblineError
@@ -48,6 +45,9 @@ from robline.plan.motion import Action, Motion
 from robline.predict.noise import Repeatability, plane_covariance
 from robline.predict.yields import within_circle
 from robline.task import steps as st
+
+if TYPE_CHECKING:
+    from robline.calibration.local_map.result import LocalMapResult
 
 __all__ = [
     "HARMONIC_PARAMETERS",
@@ -139,8 +139,9 @@ class _Sources:
             if rev.source != "calibration":
                 continue
             r = result_of(rev.data)
-            if isinstance(r, LocalMapResult):
-                self.done[r.region] = r
+            if r is not None and r.stage == "local_map":  # a map's result (registry.RESULTS)
+                done = cast("LocalMapResult", r)
+                self.done[done.region] = done
             elif rev.data.get("stage") == "rigid_body":
                 self.located.update(c.frame for c in rev.changes)
 
@@ -164,6 +165,9 @@ class _Sources:
         x_m: np.ndarray,
     ) -> tuple[np.ndarray, float]:
         if part not in self._setups:
+            # a check that locates nothing does not import the stage's planning (30 ms)
+            from robline.calibration.rigid.plan import plan_rigid  # noqa: PLC0415
+
             self._setups[part] = plan_rigid(options, self.context)
         setup = self._setups[part]
         looks = self.looks.get(part, setup.looks)
@@ -202,6 +206,9 @@ class _Sources:
             options["repeats"] = int(repeats)
         key = (region, float(options.get("repeats", 0)))
         if key not in self._in_focus:
+            # a check that maps nothing does not import the maps' planning (70 ms)
+            from robline.calibration.local_map.plan import plan_map  # noqa: PLC0415
+
             setup = plan_map(options, self.context, design_check=False)
             self._in_focus[key] = (sum(1 for k in setup.looks if k.depth == 0.0), setup.T_e_v)
         return self._in_focus[key]

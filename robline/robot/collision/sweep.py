@@ -116,16 +116,22 @@ def _ragged(starts: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndar
 #: a static body wider than this [m] in x or y is tested against every block (the table, the
 #: boards); the others are found by a sweep along x
 LARGE = 0.1
-#: samples per block: the bounds are taken at each block's middle sample, each body grown by
-#: how far it can move within the block; only a block they do not clear is bounded sample by
-#: sample (conservative advancement over fixed steps)
-BLOCK = 8
+#: at most this many samples a block: the bounds are taken at each block's middle sample,
+#: each body grown by how far it can move within the block; only a block they do not clear
+#: is bounded sample by sample (conservative advancement over steps)
+BLOCK = 16
+#: a path's blocks are as long as keeps that growth within this [m] (a fast joint move gets
+#: short blocks, a slow line long ones)
+BLOCK_REACH = 0.03
 
 
 class _Batch:
     """The paths of one `Sweep.candidates` call laid end to end, cut into blocks."""
 
-    def __init__(self, queries: Sequence[PathQuery], counts: np.ndarray, npairs: int) -> None:
+    def __init__(
+        self, queries: Sequence[PathQuery], counts: np.ndarray, npairs: int, lever: np.ndarray
+    ) -> None:
+        """`lever` (nq,): how fast [m/rad | 1] any moving body moves per unit of each joint."""
         self.Q = np.concatenate([q.Q for q in queries])
         self.starts = np.r_[0, np.cumsum(counts)[:-1]]
         self.snaps: list[Placed] = []  # distinct snapshots; consecutive paths mostly share one
@@ -135,11 +141,21 @@ class _Batch:
                 self.snaps.append(q.placed)
             self.sid[p] = len(self.snaps) - 1
         self.path_of = np.repeat(np.arange(len(queries)), counts)
-        self.path_blocks = -(-counts // BLOCK)
+        # each path's block length: its fastest step (the bodies' reach per sample) times half
+        # a block within BLOCK_REACH
+        step = np.zeros(len(self.Q))
+        step[1:] = np.abs(np.diff(self.Q, axis=0)) @ lever
+        step[self.starts] = 0.0
+        fastest = np.maximum.reduceat(step, self.starts)
+        length = np.clip(np.floor(2.0 * BLOCK_REACH / np.maximum(fastest, 1e-12)), 1, BLOCK)
+        length = length.astype(int)
+        self.path_blocks = -(-counts // length)
         self.path_block_start = np.r_[0, np.cumsum(self.path_blocks)[:-1]]
         self.block_path, offset = _ragged(np.zeros(len(queries), dtype=int), self.path_blocks)
-        self.block_starts = self.starts[self.block_path] + BLOCK * offset
-        ends = np.minimum(self.block_starts + BLOCK, (self.starts + counts)[self.block_path])
+        self.block_starts = self.starts[self.block_path] + length[self.block_path] * offset
+        ends = np.minimum(
+            self.block_starts + length[self.block_path], (self.starts + counts)[self.block_path]
+        )
         self.block_counts = ends - self.block_starts
         self.keys = (self.block_starts + ends - 1) // 2
         block_of = np.repeat(np.arange(len(self.block_starts)), self.block_counts)
@@ -377,7 +393,8 @@ class Sweep:
         counts = np.array([len(q.Q) for q in queries], dtype=int)
         if not len(queries) or not counts.sum():
             return Candidates(empty, empty, empty)
-        b = _Batch(queries, counts, len(self.first))
+        lever = np.max([q.placed.rho.max(axis=0) for q in queries], axis=0)
+        b = _Batch(queries, counts, len(self.first), np.where(np.isfinite(lever), lever, 0.0))
         found = [self._static(b, threshold), self._moving(b, threshold)]
         fp = np.concatenate([f[0] for f in found])
         fs = np.concatenate([f[1] for f in found])
@@ -385,6 +402,29 @@ class Sweep:
         order = np.lexsort((fk, fs, fp))
         fp, fs, fk = fp[order], fs[order], fk[order]
         return Candidates(fp, fs - b.starts[fp], fk)
+
+    def _segments(
+        self, b: _Batch, R: np.ndarray, t: np.ndarray, samples: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(low, high) (3, G, M): the box of every moving geometry's capsule segment at batch
+        samples `samples`, whose joint frames are R, t (as `_centres` gives them): one product
+        per joint as the last snapshot places the bodies, then the bodies placed otherwise."""
+        n = len(samples)
+        E = np.empty((3, len(self.moving), 2, n))
+        base = b.snaps[-1].points[:, 1:]  # (G, 2, 3)
+        for j, rows in self._groups:
+            ends = base[rows].reshape(-1, 3)
+            E[:, rows] = (np.matmul(ends, R[j]) + t[j][:, None, :]).reshape(3, -1, 2, n)
+        snap_of = b.sid[b.path_of[samples]]
+        for k, snap in enumerate(b.snaps[:-1]):
+            moved = np.flatnonzero((snap.points[:, 1:] != base).any(axis=(1, 2)))
+            at = np.flatnonzero(snap_of == k) if len(moved) else moved
+            for i in moved.tolist() if len(at) else []:
+                j = self.mjoint[i]
+                E[:, i, :, at] = (
+                    np.matmul(snap.points[i, 1:], R[j][:, :, at]) + t[j][:, None, at]
+                ).transpose(2, 0, 1)
+        return E.min(axis=2), E.max(axis=2)
 
     def _centres(self, b: _Batch, samples: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(3, G, M): every moving geometry's coarse centre at batch samples `samples`, one
@@ -417,11 +457,18 @@ class Sweep:
         nsnap = len(b.snaps)
         Ck, Rk, tk = self._centres(b, b.keys)  # (3, G, B)
         kb = b.sid[b.block_path]  # each block's snapshot
-        rk = b.stack("r")[kb].T + np.einsum("bgq,qb->gb", b.stack("rho")[kb], b.delta)
+        # growth: the largest lever any snapshot gives a body (a held part's differs) - larger
+        # grows more, still certified - in one product for all blocks
+        rk = b.stack("r")[kb].T + b.stack("rho").max(axis=0) @ b.delta
         used = b.stack("enabled")[:, self.moving][kb].T  # (G, B)
         gq, bq = np.nonzero(used)
-        c, r = Ck[:, gq, bq], rk[gq, bq] + threshold
-        qlo, qhi = c - r, c + r
+        # each query's box: its capsule's segment at the keyframe, grown by its radius, by how
+        # far it can move in the block and by the threshold (tighter than the coarse sphere's
+        # for a long thin body: a tool, a link)
+        seg_lo, seg_hi = self._segments(b, Rk, tk, b.keys)  # (3, G, B)
+        grow = b.stack("cap_r")[kb].T + b.stack("cap_rho").max(axis=0) @ b.delta
+        r = grow[gq, bq] + threshold
+        qlo, qhi = seg_lo[:, gq, bq] - r, seg_hi[:, gq, bq] + r
         # every distinct static box over the snapshots: (static row, first, last snapshot)
         slo, shi = b.stack("slo"), b.stack("shi")  # (nsnap, 3, S)
         same = np.ones((nsnap, slo.shape[2]), dtype=bool)

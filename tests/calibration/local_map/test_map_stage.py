@@ -15,7 +15,7 @@ from robline.calibration.base import apply_correction
 from robline.calibration.local_map.fit import CANDIDATES
 from robline.calibration.local_map.result import LocalMapResult
 from robline.calibration.registry import get_stage
-from robline.cli.reports import map_report
+from robline.cli.results import map_report
 from robline.errors import CalibrationError
 from robline.sim.cell import VirtualCell
 
