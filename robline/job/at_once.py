@@ -23,7 +23,7 @@ import numpy as np
 
 from robline.errors import RoblineError
 from robline.job.plans import Plan, StepPlan, Timed
-from robline.plan.motion import Action, Motion, PlanState
+from robline.plan.motion import Action, Motion, PlannedStep, PlanState
 from robline.plan.planner import Planner
 from robline.robot.cell_robot import CellRobot
 from robline.robot.collision import CollisionWorld
@@ -34,7 +34,15 @@ from robline.trajectory.line import LineRequest
 from robline.trajectory.lines import plan_line_moves
 from robline.trajectory.types import JointTrajectory
 
-__all__ = ["Job", "plan_at_once"]
+__all__ = ["CERTIFY_SHARE", "Job", "plan_at_once"]
+
+#: the bounds' narrowphase decides when the samples they cannot clear are at most this share
+#: of all (coal from Python, tens of µs a sample); above it the paths are checked again
+#: densely in a replayed world (Pinocchio's loop in C++, a few µs a sample)
+CERTIFY_SHARE = 0.05
+
+#: a step planned: (planned, the state after it, [Timed | (motion, q_from, ignored, placed)])
+_Step = tuple[PlannedStep, PlanState, list["Timed | tuple[Motion, np.ndarray, np.ndarray, Placed]"]]
 
 
 class Job(Protocol):
@@ -62,6 +70,10 @@ class Job(Protocol):
 
     def time_motion(self, m: Motion, q_from: np.ndarray) -> JointTrajectory: ...
 
+    def fresh_world(self) -> CollisionWorld | None: ...
+
+    def track(self, world: CollisionWorld | None, a: Action, after: PlanState) -> None: ...
+
 
 def plan_at_once(job: Job, q0: np.ndarray, world: CollisionWorld) -> Plan | None:
     """The whole plan from joints q0 with every motion timed and checked, or None if any
@@ -69,7 +81,7 @@ def plan_at_once(job: Job, q0: np.ndarray, world: CollisionWorld) -> Plan | None
     profile = job.profile
     try:
         state = job.planner.initial_state(job.script, np.asarray(q0, dtype=float))
-        steps = []  # (planned, [Timed | (motion, q_from, pairs checked, bodies placed)])
+        steps: list[_Step] = []
         for index, step in enumerate(job.script.steps):
             t0 = time.perf_counter()
             planned, after = job.planner.plan_step(index, step, state)
@@ -89,21 +101,28 @@ def plan_at_once(job: Job, q0: np.ndarray, world: CollisionWorld) -> Plan | None
                     timed, q = job.action(world, item, q, after)
                     items.append(timed)
             after.q = q
-            steps.append((planned, items))
+            steps.append((planned, after, items))
             state = after
         trajectories = _time_all(
-            job, [x for _, items in steps for x in items if isinstance(x, tuple)]
+            job, [x for _, _, items in steps for x in items if isinstance(x, tuple)]
         )
     except RoblineError:
         return None
     if trajectories is None:
         return None
     t0 = time.perf_counter()
-    motions = [x for _, items in steps for x in items if isinstance(x, tuple)]
+    motions = [x for _, _, items in steps for x in items if isinstance(x, tuple)]
     queries = [
         PathQuery(traj.q, on, placed) for traj, (_, _, on, placed) in zip(trajectories, motions)
     ]
-    free = world.certify(queries)
+    free = None
+    if all(world.bounds_pay(q) for q in queries):
+        found = world.bound(queries)
+        near = len(set(zip(found.path.tolist(), found.sample.tolist())))
+        if near <= CERTIFY_SHARE * sum(len(q.Q) for q in queries):
+            free = world.certify(queries, found)
+    if free is None:  # bodies that stay close (an arm's wrist links): the dense check pays
+        free = _replay(job, steps, trajectories)
     profile["collision"] += time.perf_counter() - t0
     if not free:
         return None
@@ -113,9 +132,28 @@ def plan_at_once(job: Job, q0: np.ndarray, world: CollisionWorld) -> Plan | None
             planned,
             [x if isinstance(x, Timed) else Timed(x[0], timed_of[id(x[0])]) for x in items],
         )
-        for planned, items in steps
+        for planned, _, items in steps
     ]
     return Plan(out, [], dict(profile))
+
+
+def _replay(job: Job, steps: list[_Step], trajectories: list[JointTrajectory]) -> bool:
+    """True if every motion is free, checked path by path in a fresh world that holds and
+    releases the parts as the steps do (`CollisionWorld.check_path`: sample by sample for
+    a short path)."""
+    world = job.fresh_world()
+    assert world is not None, "plan_at_once runs with a collision world"
+    trajectory = iter(trajectories)
+    for _, after, items in steps:
+        for x in items:
+            if isinstance(x, Timed):
+                if isinstance(x.item, Action):
+                    job.track(world, x.item, after)
+                continue
+            traj = next(trajectory)
+            if world.check_path(traj.q, job.contacts(world, x[0], traj.q[0])) is not None:
+                return False
+    return True
 
 
 def _time_all(

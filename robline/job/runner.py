@@ -106,7 +106,7 @@ class Job:
         self._stop_reason: str | None = None
 
     # -- planning ---------------------------------------------------------------------------
-    def _fresh_world(self) -> CollisionWorld | None:
+    def fresh_world(self) -> CollisionWorld | None:
         """The collision world at the database's poses, nothing held (built once, then reset)."""
         if not self.collisions:
             return None
@@ -273,13 +273,13 @@ class Job:
         motion timed and checked as it is planned, which reports every error where it
         arises."""
         self.profile.clear()
-        world = self._fresh_world()
+        world = self.fresh_world()
         if world is not None:
             plan = plan_at_once(self, q0, world)
             if plan is not None:
                 return plan
             log.info("the plan at once failed: planning step by step")
-            world = self._fresh_world()
+            world = self.fresh_world()
         return self._plan(q0, world)
 
     def _plan(self, q0: np.ndarray, world: CollisionWorld | None) -> Plan:
@@ -320,7 +320,7 @@ class Job:
         if not plan.ok:
             return RunResult(plan, [], timeline, stopped="the check failed: nothing moved")
         controller = recorder
-        world = self._fresh_world()
+        world = self.fresh_world()
         state = self.planner.initial_state(self.script, q0)
         runs: list[StepRun] = []
         n = len(self.script.steps)

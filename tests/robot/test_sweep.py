@@ -16,6 +16,7 @@ from robline.cell.spec import WORLD
 from robline.job.runner import Job, start_joints
 from robline.robot.chain import JointFrames
 from robline.robot.collision import CollisionWorld
+from robline.robot.collision import world as world_module
 from robline.robot.collision.bounds import capsule_capsule, cover_of, sphere_box
 from robline.robot.collision.reach import never_within
 from robline.robot.collision.sweep import PathQuery
@@ -28,7 +29,7 @@ CELLS = ROOT / "cells"
 SEED = 20261225
 #: random motions per robot (SCARA, UR5, Panda): over 1 000 in all
 RANDOM_MOTIONS = {"scara_assembly.yaml": 600, "ur5_assembly.yaml": 250, "panda_assembly.yaml": 250}
-SAMPLES = 96  #: samples of a random motion (above SWEEP_MIN: bounded, not checked densely)
+SAMPLES = 48  #: samples of a random motion
 #: a bound and coal's distance agree to rounding where both are exact [m]
 EXACT_TOL = 1e-9
 
@@ -41,20 +42,22 @@ def _trajectories(plan) -> list[np.ndarray]:  # type: ignore[no-untyped-def]
 def test_every_shipped_task_plans_at_once_as_step_by_step_with_the_dense_check(
     path: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """The plan at once (all paths bounded together, `certify`) is certified free, and is
-    sample for sample the plan made step by step with the dense check at every sample, in
-    which every path's certified answer (`check_path`) is also the dense one."""
-    from robline.job import at_once
+    """The plan at once (all paths bounded together, `certify`, or replayed densely for an
+    arm whose links stay close) succeeds, and is sample for sample the plan made step by
+    step with the dense check at every sample, in which every path's certified answer
+    (`check_path`) is also the dense one."""
+    from robline.job import runner
 
     calls = {"at once": 0, "paths": 0}
-    certify, check = CollisionWorld.certify, CollisionWorld.check_path
+    check = CollisionWorld.check_path
+    at_once = runner.plan_at_once
 
-    def counted(world, queries):  # type: ignore[no-untyped-def]
-        out = certify(world, queries)
-        calls["at once"] += out
+    def counted(*args):  # type: ignore[no-untyped-def]
+        out = at_once(*args)
+        calls["at once"] += out is not None
         return out
 
-    monkeypatch.setattr(CollisionWorld, "certify", counted)
+    monkeypatch.setattr(runner, "plan_at_once", counted)
     script = parse_task(path)
     with CellDatabase.create(tmp_path / "cell.db", load_cell(script.cell)) as db:
         job = Job(script, db)
@@ -71,8 +74,7 @@ def test_every_shipped_task_plans_at_once_as_step_by_step_with_the_dense_check(
             return ref
 
         monkeypatch.setattr(CollisionWorld, "check_path", dense)
-        monkeypatch.setattr(at_once, "plan_at_once", lambda *a: None)
-        monkeypatch.setattr("robline.job.runner.plan_at_once", lambda *a: None)
+        monkeypatch.setattr(runner, "plan_at_once", lambda *a: None)
         slow = job.plan(q0)
     assert slow.ok, slow.errors
     assert calls["paths"] > 10
@@ -93,10 +95,16 @@ def _random_world(
 
 
 @pytest.mark.parametrize("cell", sorted(RANDOM_MOTIONS))
-def test_random_motions_agree_with_the_dense_check(cell: str, tmp_path: Path) -> None:
+def test_random_motions_agree_with_the_dense_check(
+    cell: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     """Straight joint-space motions between random configurations, some short, some with a
     part held and some contacts allowed: the first colliding sample and its pairs are the
-    dense check's, and a deferred motion is never certified free when it collides."""
+    dense check's, and a motion is never certified free when it collides. The bounds are
+    asked for every path here (as if it were long, and on an arm whose links they cannot
+    clear: `SWEEP_MIN`, `bounds_pay`), so that they are what is tested."""
+    monkeypatch.setattr(world_module, "SWEEP_MIN", 0)
+    monkeypatch.setattr(CollisionWorld, "bounds_pay", lambda self, query: True)
     world, rest, lo, hi = _random_world(cell, tmp_path)
     rng = np.random.default_rng(SEED)
     parts = sorted(rest)

@@ -262,6 +262,19 @@ class Sweep:
             + "".join(j.shortname() for j in model.joints).encode()
         )
 
+    def pays(self, placed: Placed, threshold: float) -> bool:
+        """True if the bounds can clear every pair of two robot bodies checked in `placed`
+        (each certified apart over the joint limits, `never`; held parts aside). An arm whose
+        links stay near one another (a UR5's wrist) cannot have them cleared by capsules at
+        any sample, and its paths are cheaper to check densely."""
+        return all(
+            self.never(int(k), placed, threshold)
+            for k in self.mm.tolist()
+            if placed.on[k]
+            and int(self.pm[k]) not in self.held
+            and int(self.ps[k]) not in self.held
+        )
+
     def never(self, pair: int, placed: Placed, threshold: float) -> bool:
         """True if the two moving geometries of `pair`, as placed, cannot come within
         `threshold` [m] anywhere in the joint limits (`reach.never_within`, cached)."""

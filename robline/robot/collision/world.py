@@ -57,7 +57,7 @@ from robline.cell.db import CellDatabase
 from robline.cell.spec import BASE, WORLD
 from robline.errors import CollisionModelError
 from robline.robot.chain import JointFrames
-from robline.robot.collision.sweep import PathQuery, Placed, Sweep
+from robline.robot.collision.sweep import Candidates, PathQuery, Placed, Sweep
 from robline.robot.model import RobotModel
 from robline.robot.shapes import Body, LinkBody, cell_bodies, mounted_tool_body, robot_bodies
 from robline.tolerances import COLLISION_BOUND_SLACK, GJK_SLACK
@@ -67,7 +67,7 @@ __all__ = ["CollisionModelError", "CollisionReport", "CollisionWorld", "PathColl
 Pair = tuple[str, str]
 #: a path of fewer samples is checked sample by sample: the bounds' fixed cost (about fifty
 #: numpy calls) is more than the dense check's there
-SWEEP_MIN = 64
+SWEEP_MIN = 256
 _RANK = {"link": 0, "tool": 1, "held": 2, "fixture": 3, "part": 3}  # report order: moving first
 
 
@@ -518,8 +518,8 @@ class CollisionWorld:
     ) -> PathCollision | None:
         """The first colliding sample of a path `Q` (N, nq) [rad|m], or None if all are free.
         By certified bounds and the exact check where they do not clear a pair (sweep.py);
-        `dense`, or a path shorter than `SWEEP_MIN`: the exact check at every sample instead
-        (the same answer)."""
+        `dense`, a path shorter than `SWEEP_MIN` or one the bounds do not pay for
+        (`bounds_pay`): the exact check at every sample instead (the same answer)."""
         Q = np.ascontiguousarray(Q, dtype=float)
         if Q.ndim != 2 or Q.shape[1] != self._model.nq:
             raise CollisionModelError(
@@ -527,13 +527,13 @@ class CollisionWorld:
             )
         if not len(Q):
             return None
-        if dense or len(Q) < SWEEP_MIN:
+        query = None
+        if not dense and len(Q) >= SWEEP_MIN:
+            query = PathQuery(Q, *self.path_state(ignore))
+        if query is None or not self.bounds_pay(query):
             samples: Iterable[int] = range(len(Q))
         else:
-            found = self._sweep.candidates(
-                [PathQuery(Q, *self.path_state(ignore))], self._threshold
-            )
-            samples = found.samples_of(0)
+            samples = self._sweep.candidates([query], self._threshold).samples_of(0)
         compute, model, data, bp = pin.computeCollisions, self._model, self._data, self._bp
         with self.allowing(*ignore):
             for i in samples:  # the dense check has the last word on each candidate
@@ -541,14 +541,35 @@ class CollisionWorld:
                     return PathCollision(i, Q[i].copy(), self._report(Q[i]))
         return None
 
-    def certify(self, queries: list[PathQuery]) -> bool:
-        """True if no sample of the paths collides, each with the pairs and bodies it was asked
-        with (`path_state`): certified bounds for all of them at once, coal's narrowphase
-        where they do not clear a pair. False if one may (the narrowphase says so): check
-        those paths one by one for the first collision and its pairs."""
-        found = self._sweep.candidates(queries, self._threshold)
+    def bounds_pay(self, query: PathQuery) -> bool:
+        """True if the certified bounds are worth asking for the path (`Sweep.pays`): every
+        pair of two robot bodies checked there is certified apart; else the dense check is
+        cheaper (an arm whose links stay near one another)."""
+        return self._sweep.pays(query.placed, self._threshold)
+
+    def bound(self, queries: list[PathQuery]) -> Candidates:
+        """The (path, sample, pair)s of the paths whose certified bounds do not clear the pair,
+        each path with the pairs and bodies it was asked with (`path_state`); every other
+        sample of every path is free."""
+        return self._sweep.candidates(queries, self._threshold)
+
+    def certify(self, queries: list[PathQuery], found: Candidates | None = None) -> bool:
+        """True if no sample of the paths collides: their bounds (`bound`, or `found`), then
+        coal's narrowphase at the samples the bounds do not clear. False if one may (the
+        narrowphase says so): check those paths one by one for the first collision and
+        its pairs."""
+        found = self.bound(queries) if found is None else found
         if not len(found.path):
             return True
+        key = found.path * (1 + max(len(q.Q) for q in queries)) + found.sample
+        starts = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
+        ends = np.r_[starts[1:], len(key)]
+        for a, b in zip(starts.tolist(), ends.tolist()):
+            query = queries[int(found.path[a])]
+            pairs = found.pair[a:b].tolist()
+            if self._sweep.collides(query.Q[int(found.sample[a])], pairs, query.placed, self._gd):
+                return False
+        return True
         key = found.path * (1 + max(len(q.Q) for q in queries)) + found.sample
         starts = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
         ends = np.r_[starts[1:], len(key)]
