@@ -27,7 +27,7 @@ from robline.plan.motion import Action, Motion, PlannedStep, PlanState
 from robline.plan.planner import Planner
 from robline.robot.cell_robot import CellRobot
 from robline.robot.collision import CollisionWorld
-from robline.robot.collision.sweep import PathQuery, Placed
+from robline.robot.collision.batch import PathQuery, Placed
 from robline.task.steps import TaskScript
 from robline.trajectory.joint import plan_joint_move
 from robline.trajectory.line import LineRequest

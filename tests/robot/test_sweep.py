@@ -17,9 +17,9 @@ from robline.job.runner import Job, start_joints
 from robline.robot.chain import JointFrames
 from robline.robot.collision import CollisionWorld
 from robline.robot.collision import world as world_module
+from robline.robot.collision.batch import PathQuery
 from robline.robot.collision.bounds import capsule_capsule, cover_of, sphere_box
 from robline.robot.collision.reach import never_within
-from robline.robot.collision.sweep import PathQuery
 from robline.robot.model import load_robot
 from robline.task import parse_task
 

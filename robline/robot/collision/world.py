@@ -57,7 +57,8 @@ from robline.cell.db import CellDatabase
 from robline.cell.spec import BASE, WORLD
 from robline.errors import CollisionModelError
 from robline.robot.chain import JointFrames
-from robline.robot.collision.sweep import Candidates, PathQuery, Placed, Sweep
+from robline.robot.collision.batch import Candidates, PathQuery, Placed
+from robline.robot.collision.sweep import Sweep
 from robline.robot.model import RobotModel
 from robline.robot.shapes import Body, LinkBody, cell_bodies, mounted_tool_body, robot_bodies
 from robline.tolerances import COLLISION_BOUND_SLACK, GJK_SLACK
