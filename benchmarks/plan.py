@@ -13,8 +13,9 @@ shared, so the ratio of the two checkouts' medians is the figure.
 
 **The floor** (issue 19's counting method): one more warm plan in which every
 library-level call is recorded and, right after it returns, timed alone again in
-the same state: collision queries (a path's check, or its recording and then all
-of a plan's paths bounded at once, `certify`; a configuration's check),
+the same state: collision queries (a path's check; all of a plan's paths bounded at
+once, `bound`, and the narrowphase where they do not clear, `certify`; a
+configuration's check),
 distance queries, IK (single poses, and batches counted by pose) and Ruckig
 profiles. Their sum is the least the plan could cost with those calls; the plan's
 median over it is the overhead of everything around them.
@@ -115,8 +116,9 @@ def _floor(job: Any, q0: Any) -> tuple[dict[str, float], dict[str, int]]:
     f.wrap(
         CollisionWorld, "check_path", "collision (paths, samples)", lambda self, Q, *a, **k: len(Q)
     )
-    if hasattr(CollisionWorld, "certify"):  # the paths deferred and bounded at once
-        f.wrap(CollisionWorld, "certify", "collision (deferred paths, bounded at once)")
+    if hasattr(CollisionWorld, "bound"):  # a plan's paths bounded at once, then certified
+        f.wrap(CollisionWorld, "bound", "collision (a plan's paths bounded at once)")
+        f.wrap(CollisionWorld, "certify", "collision (their narrowphase)")
     f.wrap(CollisionWorld, "check", "collision (configurations)")
     f.wrap(CollisionWorld, "distance", "distance")
     solver = type(job.robot.solver)

@@ -41,8 +41,15 @@ __all__ = ["CERTIFY_SHARE", "Job", "plan_at_once"]
 #: densely in a replayed world (Pinocchio's loop in C++, a few µs a sample)
 CERTIFY_SHARE = 0.05
 
+#: a motion's pairs it may touch and the bodies as placed, when the plan is not bounded
+_NOT_BOUNDED: tuple[np.ndarray | None, Placed | None] = (None, None)
+
 #: a step planned: (planned, the state after it, [Timed | (motion, q_from, ignored, placed)])
-_Step = tuple[PlannedStep, PlanState, list["Timed | tuple[Motion, np.ndarray, np.ndarray, Placed]"]]
+_Step = tuple[
+    PlannedStep,
+    PlanState,
+    list["Timed | tuple[Motion, np.ndarray, np.ndarray | None, Placed | None]"],
+]
 
 
 class Job(Protocol):
@@ -79,6 +86,7 @@ def plan_at_once(job: Job, q0: np.ndarray, world: CollisionWorld) -> Plan | None
     """The whole plan from joints q0 with every motion timed and checked, or None if any
     step fails anywhere (module docstring). Time goes to `job.profile`."""
     profile = job.profile
+    bounded = world.bounds_pay()  # else every path is checked densely, replayed (`_replay`)
     try:
         state = job.planner.initial_state(job.script, np.asarray(q0, dtype=float))
         steps: list[_Step] = []
@@ -87,14 +95,16 @@ def plan_at_once(job: Job, q0: np.ndarray, world: CollisionWorld) -> Plan | None
             planned, after = job.planner.plan_step(index, step, state)
             profile["plan (ik)"] += time.perf_counter() - t0
             q = state.q
-            items: list[Timed | tuple[Motion, np.ndarray, np.ndarray, Placed]] = []
+            items: list[Timed | tuple[Motion, np.ndarray, np.ndarray | None, Placed | None]] = []
             for item in planned.items:
                 if isinstance(item, Motion):
-                    t0 = time.perf_counter()
-                    ignore = job.contacts(world, item, q)
-                    ignored, placed = world.path_state(ignore)
-                    job.check_contact_depth(world, item, q, item.q_goal)
-                    profile["collision"] += time.perf_counter() - t0
+                    ignored, placed = _NOT_BOUNDED
+                    if bounded:
+                        t0 = time.perf_counter()
+                        ignore = job.contacts(world, item, q)
+                        ignored, placed = world.path_state(ignore)
+                        job.check_contact_depth(world, item, q, item.q_goal)
+                        profile["collision"] += time.perf_counter() - t0
                     items.append((item, q, ignored, placed))
                     q = item.q_goal
                 else:
@@ -112,17 +122,19 @@ def plan_at_once(job: Job, q0: np.ndarray, world: CollisionWorld) -> Plan | None
         return None
     t0 = time.perf_counter()
     motions = [x for _, _, items in steps for x in items if isinstance(x, tuple)]
-    queries = [
-        PathQuery(traj.q, on, placed) for traj, (_, _, on, placed) in zip(trajectories, motions)
-    ]
     free = None
-    if all(world.bounds_pay(q) for q in queries):
+    if bounded:
+        queries = [
+            PathQuery(traj.q, ig, placed)
+            for traj, (_, _, ig, placed) in zip(trajectories, motions)
+            if placed is not None and ig is not None
+        ]
         found = world.bound(queries)
         near = len(set(zip(found.path.tolist(), found.sample.tolist())))
         if near <= CERTIFY_SHARE * sum(len(q.Q) for q in queries):
             free = world.certify(queries, found)
     if free is None:  # bodies that stay close (an arm's wrist links): the dense check pays
-        free = _replay(job, steps, trajectories)
+        free = _replay(job, steps, trajectories, depths=not bounded)
     profile["collision"] += time.perf_counter() - t0
     if not free:
         return None
@@ -137,10 +149,12 @@ def plan_at_once(job: Job, q0: np.ndarray, world: CollisionWorld) -> Plan | None
     return Plan(out, [], dict(profile))
 
 
-def _replay(job: Job, steps: list[_Step], trajectories: list[JointTrajectory]) -> bool:
+def _replay(
+    job: Job, steps: list[_Step], trajectories: list[JointTrajectory], depths: bool
+) -> bool:
     """True if every motion is free, checked path by path in a fresh world that holds and
     releases the parts as the steps do (`CollisionWorld.check_path`: sample by sample for
-    a short path)."""
+    a short path), and, if `depths`, its expected contacts no deeper than allowed."""
     world = job.fresh_world()
     assert world is not None, "plan_at_once runs with a collision world"
     trajectory = iter(trajectories)
@@ -153,11 +167,16 @@ def _replay(job: Job, steps: list[_Step], trajectories: list[JointTrajectory]) -
             traj = next(trajectory)
             if world.check_path(traj.q, job.contacts(world, x[0], traj.q[0])) is not None:
                 return False
+            if depths:
+                try:
+                    job.check_contact_depth(world, x[0], traj.q[0], traj.q[-1])
+                except RoblineError:
+                    return False
     return True
 
 
 def _time_all(
-    job: Job, motions: list[tuple[Motion, np.ndarray, np.ndarray, Placed]]
+    job: Job, motions: list[tuple[Motion, np.ndarray, np.ndarray | None, Placed | None]]
 ) -> list[JointTrajectory] | None:
     """Every motion's trajectory: the lines together, a line the batch leaves and the joint
     moves one by one; None if one fails."""

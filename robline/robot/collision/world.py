@@ -542,11 +542,12 @@ class CollisionWorld:
                     return PathCollision(i, Q[i].copy(), self._report(Q[i]))
         return None
 
-    def bounds_pay(self, query: PathQuery) -> bool:
-        """True if the certified bounds are worth asking for the path (`Sweep.pays`): every
-        pair of two robot bodies checked there is certified apart; else the dense check is
-        cheaper (an arm whose links stay near one another)."""
-        return self._sweep.pays(query.placed, self._threshold)
+    def bounds_pay(self, query: PathQuery | None = None) -> bool:
+        """True if the certified bounds are worth asking for the path (as the world is now, if
+        None; `Sweep.pays`): every pair of two robot bodies checked there is certified
+        apart; else the dense check is cheaper (an arm whose links stay near one another)."""
+        placed = self.path_state()[1] if query is None else query.placed
+        return self._sweep.pays(placed, self._threshold)
 
     def bound(self, queries: list[PathQuery]) -> Candidates:
         """The (path, sample, pair)s of the paths whose certified bounds do not clear the pair,
