@@ -287,7 +287,7 @@ class Bodies:
                 C[:, i, at] = snap.points[i, 0] @ R[j][:, :, at] + t[j][:, at]
         return C, R, t
 
-    # ---- the exact check of a deferred candidate ---------------------------------------------
+    # ---- the exact check of a sample the bounds leave ------------------------------------------
 
     def collides(
         self, q: np.ndarray, pairs: Sequence[int], placed: Placed, gd: pin.GeometryData

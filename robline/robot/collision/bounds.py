@@ -18,11 +18,10 @@ radius r against a box of centre o, axes R and half sizes h is
 
     d ≥ |max(|Rᵀ (c − o)| − h, 0)| − r,
 
-two spheres d ≥ |c_a − c_b| − r_a − r_b, and two capsules d ≥ (the distance
-of their segments) − r_a − r_b. All are vectorised over the pairs and samples;
-the coordinates are the first axis, (3, ...), so every numpy call runs over
-contiguous rows of samples. A geometry's swept-sphere radius (coal) is added
-to its boxes and spheres.
+and two capsules d ≥ (the distance of their segments) − r_a − r_b. Both are
+vectorised over the pairs and samples; the coordinates are the first axis, (3, ...),
+so every numpy call runs over contiguous rows of samples. A geometry's swept-sphere
+radius (coal) is added to its boxes and spheres.
 """
 
 from __future__ import annotations
@@ -42,7 +41,6 @@ __all__ = [
     "capsule_capsule",
     "cover_of",
     "sphere_box",
-    "sphere_sphere",
 ]
 
 #: the fine pieces' target edge [m]: a piece's sphere is then at most 0.87 × this in radius
@@ -183,16 +181,6 @@ def sphere_box(
         out += x
     np.sqrt(out, out=out)
     out -= r
-    return out
-
-
-def sphere_sphere(ca: np.ndarray, ra: np.ndarray, cb: np.ndarray, rb: np.ndarray) -> np.ndarray:
-    """Lower bound [m] on the distance of spheres a and b: centres (3, ...), radii (...)."""
-    d = ca - cb
-    d *= d
-    out: np.ndarray = np.sqrt(d.sum(axis=0))
-    out -= ra
-    out -= rb
     return out
 
 
