@@ -6,12 +6,15 @@ both end exactly at their planned goal joints), so the planner can run through
 every step first, keeping the collision world in step with what is held and
 recording, for each motion, the pairs it is checked against and the bodies as
 placed then. The lines are then timed together (`plan_line_moves`), the joint
-moves one by one, and every path is bounded in one pass (`CollisionWorld.
-certify`). Anything that fails (an error in a step, a line the batch leaves to
-be planned alone and that fails then, a path the bounds cannot certify free)
-makes it answer None: the job is then planned step by step, which reports every
-error exactly where and as it arises, and plans the steps after a failed one
-from where that one began.
+moves one by one, and every path is bounded in one pass (`CollisionWorld.bound`)
+and the samples the bounds leave decided by coal (`certify`). Where the bounds
+do not pay (an arm whose links stay near one another, `bounds_pay`; or more than
+`CERTIFY_SHARE` of the samples left), the paths are checked densely instead, in a
+world replayed through the steps' picks and places. Anything that fails (an
+error in a step, a line the batch leaves to be planned alone and that fails
+then, a path that may collide) makes it answer None: the job is then planned
+step by step, which reports every error exactly where and as it arises, and
+plans the steps after a failed one from where that one began.
 """
 
 from __future__ import annotations
@@ -44,12 +47,12 @@ CERTIFY_SHARE = 0.05
 #: a motion's pairs it may touch and the bodies as placed, when the plan is not bounded
 _NOT_BOUNDED: tuple[np.ndarray | None, Placed | None] = (None, None)
 
-#: a step planned: (planned, the state after it, [Timed | (motion, q_from, ignored, placed)])
-_Step = tuple[
-    PlannedStep,
-    PlanState,
-    list["Timed | tuple[Motion, np.ndarray, np.ndarray | None, Placed | None]"],
-]
+#: a motion waiting for its trajectory: (motion, q_from, the pairs it may touch, the bodies
+#: as placed; both None when the plan is not bounded)
+_Pending = tuple[Motion, np.ndarray, np.ndarray | None, Placed | None]
+
+#: a step planned: (planned, the state after it, its items)
+_Step = tuple[PlannedStep, PlanState, list["Timed | _Pending"]]
 
 
 class Job(Protocol):
@@ -95,7 +98,7 @@ def plan_at_once(job: Job, q0: np.ndarray, world: CollisionWorld) -> Plan | None
             planned, after = job.planner.plan_step(index, step, state)
             profile["plan (ik)"] += time.perf_counter() - t0
             q = state.q
-            items: list[Timed | tuple[Motion, np.ndarray, np.ndarray | None, Placed | None]] = []
+            items: list[Timed | _Pending] = []
             for item in planned.items:
                 if isinstance(item, Motion):
                     ignored, placed = _NOT_BOUNDED
@@ -175,9 +178,7 @@ def _replay(
     return True
 
 
-def _time_all(
-    job: Job, motions: list[tuple[Motion, np.ndarray, np.ndarray | None, Placed | None]]
-) -> list[JointTrajectory] | None:
+def _time_all(job: Job, motions: list[_Pending]) -> list[JointTrajectory] | None:
     """Every motion's trajectory: the lines together, a line the batch leaves and the joint
     moves one by one; None if one fails."""
     profile, limits = job.profile, job.robot.robot.limits
