@@ -1,8 +1,9 @@
 """A whole plan at once: every step planned, then all motions timed and all paths bounded together.
 
 `Job.plan` tries this first. A step's motions do not depend on their timing:
-each starts where the one before was planned to end (a joint move and a line
-both end exactly at their planned goal joints), so the planner can run through
+each starts where the one before was planned to end (a joint move ends exactly at
+its planned goal joints, and so does a line where its own IK agrees with them;
+one that does not sends the job step by step), so the planner can run through
 every step first, keeping the collision world in step with what is held and
 recording, for each motion, the pairs it is checked against and the bodies as
 placed then. The lines are then timed together (`plan_line_moves`), the joint
@@ -180,7 +181,7 @@ def _replay(
 
 def _time_all(job: Job, motions: list[_Pending]) -> list[JointTrajectory] | None:
     """Every motion's trajectory: the lines together, a line the batch leaves and the joint
-    moves one by one; None if one fails."""
+    moves one by one; None if one fails, or does not end at its planned goal joints."""
     profile, limits = job.profile, job.robot.robot.limits
     t0 = time.perf_counter()
     lines = [i for i, (m, *_) in enumerate(motions) if m.kind == "line"]
@@ -200,4 +201,10 @@ def _time_all(job: Job, motions: list[_Pending]) -> list[JointTrajectory] | None
             profile["ruckig"] += time.perf_counter() - t0
         else:
             out[i] = job.time_motion(m, q_from)  # alone: refined, retimed, or its error
-    return [t for t in out if t is not None] if all(t is not None for t in out) else None
+    done = [t for t in out if t is not None]
+    if len(done) < len(out):
+        return None
+    for (m, *_), traj in zip(motions, done):  # a line that reaches its goal on another
+        if not np.array_equal(traj.goal, m.q_goal):  # turn: the next starts from there
+            return None
+    return done

@@ -183,20 +183,12 @@ class PreparedLine:
         return t, u
 
     def end_at_goal(self, q: np.ndarray) -> np.ndarray:
-        """q with its last sample the requested `q_goal`, which must agree with it (the line's
-        own IK there) within LINE_IK_AGREE_TOL."""
+        """q with its last sample the requested `q_goal` where that agrees with the line's own
+        IK there within LINE_IK_AGREE_TOL; else (the goal on another turn of a joint than
+        the line reaches it by) q as the line reaches it."""
         goal = self.request.q_goal
-        if goal is None:
-            return q
-        off = float(np.max(np.abs(q[-1] - goal)))
-        if off > LINE_IK_AGREE_TOL:
-            raise TrajectoryError(
-                f"{self.line} ends {off:.3g} (rad | m) from its planned goal joints: the goal "
-                "is on another branch or turn than the line reaches",
-                where=self.line.where(1.0),
-                u=1.0,
-            )
-        q[-1] = goal
+        if goal is not None and float(np.max(np.abs(q[-1] - goal))) <= LINE_IK_AGREE_TOL:
+            q[-1] = goal
         return q
 
 
@@ -263,7 +255,7 @@ def plan_line_move(
     `angular_speed` [rad/s], `accel` [m/s²], `jerk` [m/s³], speed `scale` in (0, 1],
     sample period `dt` [s], `path_tolerance` [m], and optionally the branch to keep
     (default: q0's own) and the planned goal joints `q_goal` (the last sample is set to
-    them, as a joint move ends exactly at its goal; they must agree with the line's IK
+    them, as a joint move ends exactly at its goal, where they agree with the line's IK
     there within LINE_IK_AGREE_TOL). Samples every dt (possibly refined) plus the exact
     end, where FK(q) is T_m_tcf1; `kind` "line". Raises TrajectoryError (module docstring).
     """

@@ -136,10 +136,7 @@ def _batch(
 def _finish(ln: PreparedLine, t: np.ndarray, q: np.ndarray) -> JointTrajectory | None:
     """The line's end at its goal, its rates checked and its derivatives (None: beyond a
     limit, a retiming)."""
-    try:
-        q = ln.end_at_goal(q)
-    except TrajectoryError:
-        return None
+    q = ln.end_at_goal(q)
     rates = finite_rates(t, q)
     k, _ = rate_factor(rates, ln.vel, ln.acc, ln.jrk)
     if k < 1.0:
