@@ -83,6 +83,8 @@ class Job(Protocol):
 
     def fresh_world(self) -> CollisionWorld | None: ...
 
+    def collide(self, world: CollisionWorld | None, m: Motion, traj: JointTrajectory) -> None: ...
+
     def track(self, world: CollisionWorld | None, a: Action, after: PlanState) -> None: ...
 
 
@@ -126,7 +128,7 @@ def plan_at_once(job: Job, q0: np.ndarray, world: CollisionWorld) -> Plan | None
         return None
     t0 = time.perf_counter()
     motions = [x for _, _, items in steps for x in items if isinstance(x, tuple)]
-    free = None
+    free: bool | None = None
     if bounded:
         queries = [
             PathQuery(traj.q, ig, placed)
@@ -137,9 +139,9 @@ def plan_at_once(job: Job, q0: np.ndarray, world: CollisionWorld) -> Plan | None
         near = len(set(zip(found.path.tolist(), found.sample.tolist())))
         if near <= CERTIFY_SHARE * sum(len(q.Q) for q in queries):
             free = world.certify(queries, found)
-    if free is None:  # bodies that stay close (an arm's wrist links): the dense check pays
-        free = _replay(job, steps, trajectories, depths=not bounded)
     profile["collision"] += time.perf_counter() - t0
+    if free is None:  # bodies that stay close (an arm's wrist links): the dense check pays
+        free = _replay(job, steps, trajectories)
     if not free:
         return None
     timed_of = {id(m[0]): traj for m, traj in zip(motions, trajectories)}
@@ -153,14 +155,10 @@ def plan_at_once(job: Job, q0: np.ndarray, world: CollisionWorld) -> Plan | None
     return Plan(out, [], dict(profile))
 
 
-def _replay(
-    job: Job, steps: list[_Step], trajectories: list[JointTrajectory], depths: bool
-) -> bool:
-    """True if every motion is free, checked path by path in a fresh world that holds and
-    releases the parts as the steps do (`CollisionWorld.check_path`: sample by sample for
-    a short path), and, if `depths`, its expected contacts no deeper than allowed."""
+def _replay(job: Job, steps: list[_Step], trajectories: list[JointTrajectory]) -> bool:
+    """True if every motion is free, each checked as step-by-step planning checks it
+    (`Job.collide`) in a fresh world that holds and releases the parts as the steps do."""
     world = job.fresh_world()
-    assert world is not None, "plan_at_once runs with a collision world"
     trajectory = iter(trajectories)
     for _, after, items in steps:
         for x in items:
@@ -168,14 +166,10 @@ def _replay(
                 if isinstance(x.item, Action):
                     job.track(world, x.item, after)
                 continue
-            traj = next(trajectory)
-            if world.check_path(traj.q, job.contacts(world, x[0], traj.q[0])) is not None:
+            try:
+                job.collide(world, x[0], next(trajectory))
+            except RoblineError:
                 return False
-            if depths:
-                try:
-                    job.check_contact_depth(world, x[0], traj.q[0], traj.q[-1])
-                except RoblineError:
-                    return False
     return True
 
 

@@ -38,7 +38,7 @@ from robline.robot.collision import CollisionWorld
 from robline.robot.collision.world import Pair
 from robline.task.steps import TaskScript
 from robline.trajectory.joint import plan_joint_move
-from robline.trajectory.line import LineRequest, plan_line_move
+from robline.trajectory.line import LineRequest, plan_line
 from robline.trajectory.timeline import Timeline
 from robline.trajectory.types import SAMPLE_DT, JointTrajectory
 
@@ -145,19 +145,7 @@ class Job:
             traj = plan_joint_move(q_from, m.q_goal, limits, m.speed, self.dt)
             self.profile["ruckig"] += time.perf_counter() - t0
         else:
-            r = self.line_request(m, q_from)
-            traj = plan_line_move(
-                self.robot.solver,
-                r.T_m_tcf0,
-                r.T_m_tcf1,
-                r.T_e_tcf,
-                r.q0,
-                r.limits,
-                r.speed,
-                dt=r.dt,
-                configuration=r.configuration,
-                q_goal=r.q_goal,
-            )
+            traj = plan_line(self.robot.solver, self.line_request(m, q_from))
             self.profile["lines (ik)"] += time.perf_counter() - t0
         return traj
 
@@ -170,7 +158,9 @@ class Job:
             ignore += list(world.check(q_from, ignore).pairs)
         return ignore
 
-    def _collide(self, world: CollisionWorld | None, m: Motion, traj: JointTrajectory) -> None:
+    def collide(self, world: CollisionWorld | None, m: Motion, traj: JointTrajectory) -> None:
+        """Check motion `m`'s trajectory against the world as it is now: its path, then its
+        expected contacts' depth; PlanError saying where it collides."""
         if world is None:
             return
         t0 = time.perf_counter()
@@ -249,7 +239,7 @@ class Job:
             try:
                 if isinstance(item, Motion):
                     traj = self.time_motion(item, q)
-                    self._collide(world, item, traj)
+                    self.collide(world, item, traj)
                     q = traj.goal
                     timed.append(Timed(item, traj))
                 else:

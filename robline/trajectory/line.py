@@ -191,6 +191,21 @@ class PreparedLine:
             q[-1] = goal
         return q
 
+    def timed(
+        self, t: np.ndarray, q: np.ndarray
+    ) -> tuple[JointTrajectory | None, float, tuple[str, int, float, int]]:
+        """The samples `q` at times `t` ended at the goal (`end_at_goal`) and their rates
+        checked: (the trajectory, or None if a joint rate exceeds its limit; the uniform
+        time scaling that would bring every rate within it; the rate that sets it,
+        `rate_factor`)."""
+        q = self.end_at_goal(q)
+        rates = finite_rates(t, q)
+        k, worst = rate_factor(rates, self.vel, self.acc, self.jrk)
+        if k < 1.0:
+            return None, k, worst
+        qd, qdd = derivatives(t, rates)
+        return JointTrajectory(t, q, qd, qdd, "line"), k, worst
+
 
 def stay(q0: np.ndarray) -> JointTrajectory:
     """The one-sample trajectory of a line that is already at its end."""
@@ -275,10 +290,10 @@ def plan_line_move(
         configuration,
         None if q_goal is None else np.asarray(q_goal, dtype=float),
     )
-    return _plan(solver, request)
+    return plan_line(solver, request)
 
 
-def _plan(solver: IKSolver, request: LineRequest) -> JointTrajectory:
+def plan_line(solver: IKSolver, request: LineRequest) -> JointTrajectory:
     """`plan_line_move` of one request: attempts with refinements and retimings."""
     ln = prepare(solver, request)
     if isinstance(ln, JointTrajectory):
@@ -309,12 +324,9 @@ def _plan(solver: IKSolver, request: LineRequest) -> JointTrajectory:
                 u=um,
             )
         # (c) joint rates, from finite differences of the samples
-        q = ln.end_at_goal(q)
-        rates = finite_rates(t, q)
-        k, worst = rate_factor(rates, ln.vel, ln.acc, ln.jrk)
-        if k >= 1.0:
-            qd, qdd = derivatives(t, rates)
-            return JointTrajectory(t, q, qd, qdd, "line")
+        traj, k, worst = ln.timed(t, q)
+        if traj is not None:
+            return traj
         factor *= k * RETIME_MARGIN
         if factor < MIN_SPEED_FACTOR * request.scale:
             quantity, j, ratio, idx = worst

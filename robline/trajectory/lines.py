@@ -28,16 +28,13 @@ import numpy as np
 from robline.errors import TrajectoryError
 from robline.robot.ik import IKSolver
 from robline.tolerances import LINE_IK_AGREE_TOL
-from robline.trajectory.check import finite_rates
 from robline.trajectory.ik_path import BATCH_MIN, has_batch
 from robline.trajectory.line import (
     JUMP_MARGIN,
     LineRequest,
     PreparedLine,
     batch_fk,
-    derivatives,
     prepare,
-    rate_factor,
 )
 from robline.trajectory.types import JointTrajectory
 
@@ -135,11 +132,5 @@ def _batch(
 
 def _finish(ln: PreparedLine, t: np.ndarray, q: np.ndarray) -> JointTrajectory | None:
     """The line's end at its goal, its rates checked and its derivatives (None: beyond a
-    limit, a retiming)."""
-    q = ln.end_at_goal(q)
-    rates = finite_rates(t, q)
-    k, _ = rate_factor(rates, ln.vel, ln.acc, ln.jrk)
-    if k < 1.0:
-        return None
-    qd, qdd = derivatives(t, rates)
-    return JointTrajectory(t, q, qd, qdd, "line")
+    limit, a retiming: planned alone)."""
+    return ln.timed(t, q)[0]

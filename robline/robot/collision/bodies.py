@@ -25,6 +25,22 @@ from robline.robot.collision.reach import chain_of, levers, never_within
 
 __all__ = ["Bodies"]
 
+#: the arrays a `Placed` snapshot shares with `Bodies` until the next `place`
+_SNAPSHOT_ARRAYS = (
+    "_points",
+    "_r",
+    "_cap_r",
+    "_so",
+    "_sR",
+    "_sh",
+    "_slo",
+    "_shi",
+    "_place_R",
+    "_place_t",
+    "_rho",
+    "_cap_rho",
+)
+
 #: `never_within` answers, by robot model, the pair's two capsules as placed and threshold
 _NEVER: dict[tuple[bytes, bytes, float], bool] = {}
 
@@ -168,20 +184,8 @@ class Bodies:
         R, t = M.rotation, M.translation
         cv = self.cover(gid)
         if self._shared:  # a snapshot holds the arrays: change copies of them
-            self._points, self._so, self._sR, self._sh = (
-                self._points.copy(),
-                self._so.copy(),
-                self._sR.copy(),
-                self._sh.copy(),
-            )
-            self._slo, self._shi, self._r, self._cap_r = (
-                self._slo.copy(),
-                self._shi.copy(),
-                self._r.copy(),
-                self._cap_r.copy(),
-            )
-            self._place_R, self._place_t = self._place_R.copy(), self._place_t.copy()
-            self._rho, self._cap_rho = self._rho.copy(), self._cap_rho.copy()
+            for name in _SNAPSHOT_ARRAYS:
+                setattr(self, name, getattr(self, name).copy())
             self._shared = False
         self._placed = None
         self._place_R[gid], self._place_t[gid] = R, t
@@ -245,47 +249,44 @@ class Bodies:
             self._shared = True
         return p
 
+    def _points_at(
+        self, b: Batch, R: np.ndarray, t: np.ndarray, samples: np.ndarray, which: slice
+    ) -> np.ndarray:
+        """(3, G, P, M): moving geometries' bounding points `which` (of the centre and the two
+        capsule ends) at batch samples `samples`, whose joint frames are R, t: one product
+        per joint as the last snapshot places the bodies, then, where an earlier snapshot
+        holds, the bodies it places otherwise."""
+        n = len(samples)
+        base = b.snaps[-1].points[:, which]  # (G, P, 3)
+        out = np.empty((3, len(self.moving), base.shape[1], n))
+        for j, rows in self._groups:
+            pts = base[rows].reshape(-1, 3)
+            out[:, rows] = (np.matmul(pts, R[j]) + t[j][:, None, :]).reshape(
+                3, -1, base.shape[1], n
+            )
+        snap_of = b.sid[b.path_of[samples]]
+        for k, snap in enumerate(b.snaps[:-1]):
+            moved = np.flatnonzero((snap.points[:, which] != base).any(axis=(1, 2)))
+            at = np.flatnonzero(snap_of == k) if len(moved) else moved
+            for i in moved.tolist() if len(at) else []:
+                j = self.mjoint[i]
+                placed = np.matmul(snap.points[i, which], R[j][:, :, at]) + t[j][:, None, at]
+                out[:, i, :, at] = placed.transpose(2, 0, 1)
+        return out
+
     def segments(
         self, b: Batch, R: np.ndarray, t: np.ndarray, samples: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
         """(low, high) (3, G, M): the box of every moving geometry's capsule segment at batch
-        samples `samples`, whose joint frames are R, t (as `_centres` gives them): one product
-        per joint as the last snapshot places the bodies, then the bodies placed otherwise."""
-        n = len(samples)
-        E = np.empty((3, len(self.moving), 2, n))
-        base = b.snaps[-1].points[:, 1:]  # (G, 2, 3)
-        for j, rows in self._groups:
-            ends = base[rows].reshape(-1, 3)
-            E[:, rows] = (np.matmul(ends, R[j]) + t[j][:, None, :]).reshape(3, -1, 2, n)
-        snap_of = b.sid[b.path_of[samples]]
-        for k, snap in enumerate(b.snaps[:-1]):
-            moved = np.flatnonzero((snap.points[:, 1:] != base).any(axis=(1, 2)))
-            at = np.flatnonzero(snap_of == k) if len(moved) else moved
-            for i in moved.tolist() if len(at) else []:
-                j = self.mjoint[i]
-                E[:, i, :, at] = (
-                    np.matmul(snap.points[i, 1:], R[j][:, :, at]) + t[j][:, None, at]
-                ).transpose(2, 0, 1)
+        samples `samples`, whose joint frames are R, t (as `centres` gives them)."""
+        E = self._points_at(b, R, t, samples, slice(1, 3))
         return E.min(axis=2), E.max(axis=2)
 
     def centres(self, b: Batch, samples: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(3, G, M): every moving geometry's coarse centre at batch samples `samples`, one
-        matrix product per joint as the last snapshot places the bodies, then those placed
-        otherwise where an earlier snapshot holds; and the joint frames there (R, t)."""
+        """(3, G, M): every moving geometry's coarse centre at batch samples `samples`, and the
+        joint frames there (R, t)."""
         R, t = self.frames.frames(b.Q[samples])
-        C = np.empty((3, len(self.moving), len(samples)))
-        base = b.snaps[-1].points[:, 0]
-        for j, rows in self._groups:
-            np.matmul(base[rows], R[j], out=C[:, rows])
-            C[:, rows] += t[j][:, None, :]
-        snap_of = b.sid[b.path_of[samples]]
-        for k, snap in enumerate(b.snaps[:-1]):
-            moved = np.flatnonzero((snap.points[:, 0] != base).any(axis=1))
-            at = np.flatnonzero(snap_of == k) if len(moved) else moved
-            for i in moved.tolist() if len(at) else []:
-                j = self.mjoint[i]
-                C[:, i, at] = snap.points[i, 0] @ R[j][:, :, at] + t[j][:, at]
-        return C, R, t
+        return self._points_at(b, R, t, samples, slice(0, 1))[:, :, 0], R, t
 
     # ---- the exact check of a sample the bounds leave ------------------------------------------
 

@@ -35,11 +35,11 @@ def near_static(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(path, sample in the batch, pair) of the (moving, static) pairs not cleared.
 
-    Per block of samples, each moving geometry in use: its keyframe sphere, grown by how
-    far it can move in the block, as a box; the static bodies whose boxes it meets are
-    found by a sweep along x over every static box the batch's snapshots hold (the few
-    large ones tested against every block), so the work grows with the blocks and the
-    bodies near each, not with blocks times bodies."""
+    Per block of samples, each moving geometry in use: its capsule at the block's middle
+    sample, grown by how far it can move in the block, as a box; the static bodies whose
+    boxes it meets found by a sweep along x over every static box the batch's snapshots
+    hold (the few large ones by each path's swept box first, `_large`), so the work grows
+    with the blocks and the bodies near each, not with blocks times bodies."""
     empty = np.zeros(0, dtype=int)
     nsnap = len(b.snaps)
     Ck, Rk, tk = sw.centres(b, b.keys)  # (3, G, B)
@@ -235,7 +235,7 @@ def near_moving(
             for i, sn in enumerate(b.snaps)
         ],
         dtype=bool,
-    ).reshape(len(b.snaps), len(sw.mm))
+    )
     live = on & ~never
     path, j = np.nonzero(live[b.sid])  # (path, mm pair) checked there
     pair = sw.mm[j]
@@ -247,23 +247,45 @@ def near_moving(
     grow = b.stack("cap_rho")
     e, blk = ragged(b.path_block_start[path], b.path_blocks[path])
     ra, rb, k = sw.row[sw.pm[pair]][e], sw.row[sw.ps[pair]][e], b.sid[path][e]
-    R, t = sw.frames.frames(b.Q[b.keys[blk]])
-    a0, a1 = _ends(sw, R, t, ra, pts[k, ra, 1:])
-    b0, b1 = _ends(sw, R, t, rb, pts[k, rb, 1:])
     da = np.einsum("mq,qm->m", grow[k, ra], b.delta[:, blk])
     db = np.einsum("mq,qm->m", grow[k, rb], b.delta[:, blk])
-    close = capsule_capsule(a0, a1, cap[k, ra] + da, b0, b1, cap[k, rb] + db) <= threshold
-    e, blk = e[close], blk[close]
+    apart = _capsules(
+        sw,
+        b.Q[b.keys[blk]],
+        ra,
+        pts[k, ra, 1:],
+        cap[k, ra] + da,
+        rb,
+        pts[k, rb, 1:],
+        cap[k, rb] + db,
+    )
+    e, blk = e[apart <= threshold], blk[apart <= threshold]
     if not len(e):
         return empty, empty, empty
     f, m = ragged(b.block_starts[blk], b.block_counts[blk])
     e = e[f]
     ra, rb, k = sw.row[sw.pm[pair]][e], sw.row[sw.ps[pair]][e], b.sid[path][e]
-    R, t = sw.frames.frames(b.Q[m])
-    a0, a1 = _ends(sw, R, t, ra, pts[k, ra, 1:])
-    b0, b1 = _ends(sw, R, t, rb, pts[k, rb, 1:])
-    close = capsule_capsule(a0, a1, cap[k, ra], b0, b1, cap[k, rb]) <= threshold
+    apart = _capsules(sw, b.Q[m], ra, pts[k, ra, 1:], cap[k, ra], rb, pts[k, rb, 1:], cap[k, rb])
+    close = apart <= threshold
     return path[e[close]], m[close], pair[e[close]]
+
+
+def _capsules(
+    sw: Bodies,
+    Q: np.ndarray,
+    ra: np.ndarray,
+    ends_a: np.ndarray,
+    radius_a: np.ndarray,
+    rb: np.ndarray,
+    ends_b: np.ndarray,
+    radius_b: np.ndarray,
+) -> np.ndarray:
+    """Lower bound [m] on the distance of the capsules of moving rows ra and rb (their ends
+    in their joints' frames (M, 2, 3), radii (M,)) at configurations Q (M, nq)."""
+    R, t = sw.frames.frames(Q)
+    a0, a1 = _ends(sw, R, t, ra, ends_a)
+    b0, b1 = _ends(sw, R, t, rb, ends_b)
+    return capsule_capsule(a0, a1, radius_a, b0, b1, radius_b)
 
 
 def _ends(

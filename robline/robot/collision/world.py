@@ -23,8 +23,8 @@ AABB broadphase in C++ and stops at the first collision; `check` names the
 pairs only when there is one; `distance` (GJK/EPA, slower) is for margins.
 `check_path` finds a path's first colliding sample with certified bounds, the
 exact check only where they cannot clear a pair (sweep.py; `dense=True` checks
-every sample as `collides` does, the reference it is tested against); `certify`
-bounds many paths at once, each as the world was when it was asked
+every sample as `collides` does, the reference it is tested against); `bound`
+and `certify` take many paths at once, each as the world was when it was asked
 (`path_state`).
 
 Robustness (coal 3.0.3): a collision-only query (no contact) may end its GJK at
@@ -287,8 +287,7 @@ class CollisionWorld:
                     objs[cp.first].geometry, objs[cp.second].geometry
                 )
                 req.security_margin = self.margin + GJK_SLACK
-        self._active = [True] * len(self._pair_names)
-        self._on = np.ones(len(self._pair_names), dtype=bool)
+        self._on = np.ones(len(self._pair_names), dtype=bool)  # active: not allowed now
         self._set_activity(self._ids(self._allowed | {k for k, n in self._suspended.items() if n}))
         self._bp = pin.BroadPhaseManager_NaiveCollisionManager(self._model, self._gm, self._gd)
         self._collect = pin.CollisionCallBackCollect(self._gm, self._gd)
@@ -306,17 +305,12 @@ class CollisionWorld:
 
     def pairs(self) -> list[Pair]:
         """The pairs checked now (rules, `allow` and enabled objects applied), moving first."""
-        return sorted({self._pair_names[k] for k in self._checked()})
+        return sorted({self._pair_names[k] for k in np.flatnonzero(self._checked()).tolist()})
 
-    def _checked(self) -> list[int]:
-        """Indices of the pairs checked now: active, and both objects enabled."""
-        objs = self._gm.geometryObjects
-        return [
-            k
-            for k, cp in enumerate(self._gm.collisionPairs)
-            if self._active[k]
-            and not (objs[cp.first].disableCollision or objs[cp.second].disableCollision)
-        ]
+    def _checked(self) -> np.ndarray:
+        """(K,) bool: the pairs checked now, active and both objects enabled."""
+        checked: np.ndarray = self._on & self._enabled[self._first] & self._enabled[self._second]
+        return checked
 
     def _require(self, name: str, kind: str | None = None) -> None:
         if name not in self._kind or (kind is not None and self._kind[name] != kind):
@@ -433,8 +427,7 @@ class CollisionWorld:
         for k in ks:
             key = frozenset(self._pair_names[k])
             on = key not in self._allowed and not self._suspended[key]
-            if on != self._active[k]:
-                self._active[k] = on
+            if on != self._on[k]:
                 self._on[k] = on
                 (self._gd.activateCollisionPair if on else self._gd.deactivateCollisionPair)(k)
 
@@ -505,8 +498,7 @@ class CollisionWorld:
         indices) and the bodies as placed and the pairs checked now. With the path's
         samples, a `PathQuery` for `certify`."""
         ignored = np.array(sorted(self._ids(self._keys(ignore))), dtype=int)
-        on = self._on & self._enabled[self._first] & self._enabled[self._second]
-        return ignored, self._sweep.placed(on, self._enabled)
+        return ignored, self._sweep.placed(self._checked(), self._enabled)
 
     @property
     def _threshold(self) -> float:
@@ -572,15 +564,6 @@ class CollisionWorld:
             if self._sweep.collides(query.Q[int(found.sample[a])], pairs, query.placed, self._gd):
                 return False
         return True
-        key = found.path * (1 + max(len(q.Q) for q in queries)) + found.sample
-        starts = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
-        ends = np.r_[starts[1:], len(key)]
-        for a, b in zip(starts.tolist(), ends.tolist()):
-            query = queries[int(found.path[a])]
-            pairs = found.pair[a:b].tolist()
-            if self._sweep.collides(query.Q[int(found.sample[a])], pairs, query.placed, self._gd):
-                return False
-        return True
 
     def distance(self, q: np.ndarray, a: str, b: str | None = None) -> float:
         """Smallest distance [m] between `a` and `b` at `q` (<= 0 when they touch or overlap;
@@ -604,36 +587,38 @@ class CollisionWorld:
 
     def penetration(self, q: np.ndarray, a: str, b: str) -> float:
         """How far [m] `a` and `b` press into each other at `q`: 0 when they are apart or touch
-        (coal's collision test with GJK_SLACK, module docstring), else the depth by
-        `distance` (GJK/EPA, run only for a pair that may overlap)."""
+        (coal's collision test with GJK_SLACK, module docstring), else the depth by GJK/EPA
+        (`distance`'s, run only for a pair that may overlap)."""
         self._require(a)
         self._require(b)
         pin.updateGeometryPlacements(self._model, self._data, self._gm, self._gd, self._q(q))
         request = coal.CollisionRequest()  # GJK_SLACK: a collision-only GJK can miss overlaps
         request.security_margin = GJK_SLACK
-        for i in self._live(a):
-            for j in self._live(b):
-                gi, gj = self._gm.geometryObjects[i].geometry, self._gm.geometryObjects[j].geometry
-                Mi, Mj = self._gd.oMg[i], self._gd.oMg[j]
-                Ti = coal.Transform3s(Mi.rotation, Mi.translation)
-                Tj = coal.Transform3s(Mj.rotation, Mj.translation)
-                if coal.collide(gi, Ti, gj, Tj, request, coal.CollisionResult()):
-                    return max(0.0, -self.distance(q, a, b))
-        return 0.0
+        pairs = [(i, j) for i in self._live(a) for j in self._live(b)]
+        if not any(
+            coal.collide(*self._placed_pair(i, j), request, coal.CollisionResult())
+            for i, j in pairs
+        ):
+            return 0.0
+        return max(0.0, -min(self._distance(i, j) for i, j in pairs))
 
     def _live(self, name: str) -> list[int]:
-        return [g for g in self._gids[name] if not self._gm.geometryObjects[g].disableCollision]
+        return [g for g in self._gids[name] if self._enabled[g]]
+
+    def _placed_pair(
+        self, i: int, j: int
+    ) -> tuple[coal.CollisionGeometry, coal.Transform3s, coal.CollisionGeometry, coal.Transform3s]:
+        """Geometries i and j with their placements as the geometry data holds them."""
+        objs, oMg = self._gm.geometryObjects, self._gd.oMg
+        Mi, Mj = oMg[i], oMg[j]
+        return (
+            objs[i].geometry,
+            coal.Transform3s(Mi.rotation, Mi.translation),
+            objs[j].geometry,
+            coal.Transform3s(Mj.rotation, Mj.translation),
+        )
 
     def _distance(self, i: int, j: int) -> float:
-        gi, gj = self._gm.geometryObjects[i].geometry, self._gm.geometryObjects[j].geometry
-        Mi, Mj = self._gd.oMg[i], self._gd.oMg[j]
         return float(
-            coal.distance(
-                gi,
-                coal.Transform3s(Mi.rotation, Mi.translation),
-                gj,
-                coal.Transform3s(Mj.rotation, Mj.translation),
-                coal.DistanceRequest(),
-                coal.DistanceResult(),
-            )
+            coal.distance(*self._placed_pair(i, j), coal.DistanceRequest(), coal.DistanceResult())
         )
