@@ -586,21 +586,10 @@ class CollisionWorld:
         return best
 
     def penetration(self, q: np.ndarray, a: str, b: str) -> float:
-        """How far [m] `a` and `b` press into each other at `q`: 0 when they are apart or touch
-        (coal's collision test with GJK_SLACK, module docstring), else the depth by GJK/EPA
-        (`distance`'s, run only for a pair that may overlap)."""
-        self._require(a)
-        self._require(b)
-        pin.updateGeometryPlacements(self._model, self._data, self._gm, self._gd, self._q(q))
-        request = coal.CollisionRequest()  # GJK_SLACK: a collision-only GJK can miss overlaps
-        request.security_margin = GJK_SLACK
-        pairs = [(i, j) for i in self._live(a) for j in self._live(b)]
-        if not any(
-            coal.collide(*self._placed_pair(i, j), request, coal.CollisionResult())
-            for i, j in pairs
-        ):
-            return 0.0
-        return max(0.0, -min(self._distance(i, j) for i, j in pairs))
+        """How far [m] `a` and `b` press into each other at `q` (GJK/EPA, `distance`'s): 0 when
+        they are apart or touch. (A collision test first, to skip the distance of a pair
+        apart, was measured to cost more than it saves: most expected contacts touch.)"""
+        return max(0.0, -self.distance(q, a, b))
 
     def _live(self, name: str) -> list[int]:
         return [g for g in self._gids[name] if self._enabled[g]]
