@@ -135,3 +135,8 @@ VIEW_MOVED_SHIFT = 1e-7
 VIEW_MOVED_TURN = 1e-6
 #: robline view: a suction switching on picks the part whose top is this near its TCF [m]
 VIEW_GRIP_REACH = 0.010
+
+#: the coverage band's extra width in the ellipse's normalised radius rho [-]: a pixel left
+#: out of the supersampled band is at least this much beyond the half-sub-sample bound,
+#: so rounding cannot put a sub-sample of it on the ramp (robline.sim.camera)
+BAND_SLACK = 1e-9

@@ -87,13 +87,35 @@ _GRID_PX = 4
 _MIN_NOISE = 0.29
 
 
+def _median(values: np.ndarray) -> float:
+    """`np.median` of an array, the same number; by counting when it holds integers (grey
+    levels and their differences), which is linear in their count."""
+    if values.dtype.kind not in "iu" or values.size == 0:
+        return float(np.median(values))
+    flat = values.ravel().astype(np.int64)
+    lo = int(flat.min())
+    cum = np.cumsum(np.bincount(flat - lo))
+    k = flat.size // 2
+    upper = int(np.searchsorted(cum, k, side="right"))  # the k-th smallest (0-based)
+    if flat.size % 2:
+        return float(upper + lo)
+    lower = int(np.searchsorted(cum, k - 1, side="right"))
+    return ((lower + lo) + (upper + lo)) / 2.0  # the mean of the middle two, as np.median
+
+
 def _robust_level(image: np.ndarray) -> tuple[float, float]:
     """(median grey level, pixel noise sigma) of an image [grey levels]. The noise comes from
     the median absolute difference of horizontal neighbours, so shading gradients and the
-    dots themselves do not inflate it."""
-    med = float(np.median(image[::_GRID_PX, ::_GRID_PX]))
-    diff = np.diff(image[::2], axis=1).ravel()  # every other row is plenty
-    mad = float(np.median(np.abs(diff - np.median(diff))))
+    dots themselves do not inflate it. An integer image is counted exactly in integers
+    (differences from a half-integer median doubled)."""
+    med = _median(image[::_GRID_PX, ::_GRID_PX])
+    if image.dtype.kind in "iu":
+        diff = np.diff(image[::2].astype(np.int64), axis=1)  # every other row is plenty
+        twice = round(2.0 * _median(diff))
+        mad = _median(np.abs(2 * diff - twice)) / 2.0
+    else:
+        diff = np.diff(image[::2], axis=1).ravel()
+        mad = float(np.median(np.abs(diff - np.median(diff))))
     return med, max(1.4826 * mad / np.sqrt(2.0), _MIN_NOISE)
 
 
@@ -101,22 +123,39 @@ def _plane_fit(
     xs: np.ndarray, ys: np.ndarray, values: np.ndarray, k: float = 3.0, rounds: int = 3
 ) -> tuple[np.ndarray, float]:
     """Least-squares plane a + b·x + c·y through grey values, with iterative k-sigma
-    clipping of outliers: ((a, b, c), residual sigma) [grey levels, per px]."""
-    a = np.column_stack([np.ones(len(xs)), xs, ys]).astype(np.float64)
-    v = values.astype(np.float64)
+    clipping of outliers: ((a, b, c), residual sigma) [grey levels, per px]. Each round's
+    normal equations are the kept points' sums of the products of 1, x, y and the value,
+    one product with the keep mask."""
+    x = np.asarray(xs, dtype=np.float64).ravel()
+    y = np.asarray(ys, dtype=np.float64).ravel()
+    v = np.asarray(values, dtype=np.float64).ravel()
+    a = np.column_stack([np.ones(len(x)), x, y])
+    products = np.column_stack([a, x * x, x * y, y * y, v, x * v, y * v])
     keep = np.ones(len(v), dtype=bool)
     coef: np.ndarray = np.zeros(3)
     std = _MIN_NOISE
     for _ in range(rounds + 1):
-        ak = a[keep]
-        coef = np.linalg.solve(ak.T @ ak, ak.T @ v[keep])  # 3×3 normal equations
+        w = keep.astype(np.float64)
+        n1, sx, sy, sxx, sxy, syy, sv, sxv, syv = w @ products
+        normal = np.array([[n1, sx, sy], [sx, sxx, sxy], [sy, sxy, syy]])
+        coef = np.linalg.solve(normal, np.array([sv, sxv, syv]))  # 3×3 normal equations
         res = v - a @ coef
-        std = max(float(res[keep].std()), _MIN_NOISE)
+        kept = res[keep]
+        dev = kept - kept.mean()
+        std = max(float(np.sqrt(dev @ dev / len(dev))), _MIN_NOISE)
         new = np.abs(res) <= k * std
         if np.array_equal(new, keep) or new.sum() < 10:
             break
         keep = new
     return coef, std
+
+
+def _plane(coef: np.ndarray, x0: int, y0: int, h: int, w: int) -> np.ndarray:
+    """The plane a + b·x + c·y (coef (a, b, c)) at the pixels of an h × w image whose top-left
+    pixel is (x0, y0) [px]: float64 (h, w)."""
+    xs = np.arange(x0, x0 + w, dtype=np.float64)[None, :]
+    ys = np.arange(y0, y0 + h, dtype=np.float64)[:, None]
+    return (coef[0] + coef[1] * xs) + coef[2] * ys
 
 
 class DotOptions(TypedDict, total=False):
@@ -167,16 +206,16 @@ def find_dot(
         )
     if img.ndim != 2 or img.size == 0:
         raise CameraError(f"expected a 2-D grey-scale image, got an array of shape {img.shape}")
-    f = img.astype(np.float64)
+    levels = img.astype(np.int64) if img.dtype.kind in "iub" else img.astype(np.float64)
     if not bright:
-        f = -f
+        levels = -levels
+    f = levels.astype(np.float64)
     h, w = f.shape
-    bg0, noise = _robust_level(f)
+    bg0, noise = _robust_level(levels)
     # the plate: a plane through a coarse grid of pixels, the dots clipped out as outliers
     gy, gx = np.mgrid[0:h:_GRID_PX, 0:w:_GRID_PX]
     coef0, _ = _plane_fit(gx.ravel(), gy.ravel(), f[gy, gx].ravel(), rounds=6)
-    yy, xx = np.mgrid[0:h, 0:w]
-    plate = coef0[0] + coef0[1] * xx + coef0[2] * yy
+    plate = _plane(coef0, 0, 0, h, w)
     g = f - plate  # grey levels above the plate
     hi = float(g.max())
     if hi < min_snr * noise:
@@ -189,7 +228,9 @@ def find_dot(
         )
     # Otsu on an 8-bit copy of the flattened image, never below min_snr noise sigmas
     lo = float(g.min())
-    scaled = np.rint((g - lo) * (255.0 / (hi - lo))).astype(np.uint8)
+    scaled = g - lo
+    scaled *= 255.0 / (hi - lo)
+    scaled = np.rint(scaled, out=scaled).astype(np.uint8)
     otsu, _ = cv2.threshold(scaled, 0, 255, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
     thr = max(lo + otsu * (hi - lo) / 255.0, min_snr * noise)
     binary = (g > thr).astype(np.uint8)
@@ -252,8 +293,7 @@ def find_dot(
     if ring.sum() >= 20:  # local background: a plane through the ring (shading gradients)
         ry, rx = np.nonzero(ring)
         coef, noise_local = _plane_fit(rx, ry, sub[ring])
-        yy, xx = np.mgrid[0 : sub.shape[0], 0 : sub.shape[1]]
-        bg_map = coef[0] + coef[1] * xx + coef[2] * yy
+        bg_map = _plane(coef, 0, 0, *sub.shape)
         bg = float(bg_map[blob.astype(bool)].mean())  # the plate level under the dot
     else:
         bg_map = plate[ya:yb, xa:xb]

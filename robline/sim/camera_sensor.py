@@ -27,7 +27,7 @@ import numpy as np
 from robline.cell.spec import WORLD, CellSpec, ToolSpec
 from robline.geometry import inv
 from robline.sensors.camera import CameraModel
-from robline.sim.camera import blurred_coverage
+from robline.sim.camera import blurred_patch, grey_image
 from robline.sim.state import TrueState
 from robline.sim.world import root_of
 
@@ -78,6 +78,9 @@ class VirtualCamera:
         self._true_model = camera_model(
             spec.tools[tool], (1.0 + optics.pixel_size_error[0], 1.0 + optics.pixel_size_error[1])
         )
+        w, h = self.model.image_size
+        self._canvas = np.zeros((h, w))  # the coverage, reused by every capture
+        self._noise = np.empty((h, w))  # the pixel noise, reused by every capture
         self._dots: dict[str, float] = {}  # feature name -> radius [m]
         self._on_part: dict[str, tuple[str, np.ndarray]] = {}  # feature -> (part, T_part_f)
         for name, f in spec.frames.items():
@@ -118,13 +121,12 @@ class VirtualCamera:
         """A grey-scale image (height, width) uint8 of what lies under the camera now."""
         m, o = self._true_model, self._optics
         w, h = m.image_size
-        cov = np.zeros((h, w), dtype=np.float64)
+        cov = self._canvas
+        cov.fill(0.0)
         for name, x_v, y_v, z_v in self.dots_in_view():
             x, y = m.vision_to_pixel(x_v, y_v)
             r_px = self._dots[name] / m.pixel_size_xy[0]
-            c = blurred_coverage((h, w), (x, y), r_px, r_px / m.pixel_ratio, self._blur(z_v))
-            cov = np.maximum(cov, c)
-        img = o.background + (o.foreground - o.background) * cov
-        if o.noise_sigma > 0:
-            img = img + self._rng.normal(0.0, o.noise_sigma, size=img.shape)
-        return np.clip(np.rint(img), 0, 255).astype(np.uint8)
+            patch = blurred_patch((h, w), (x, y), r_px, r_px / m.pixel_ratio, self._blur(z_v))
+            if patch is not None:
+                patch.max_into(cov)
+        return grey_image(cov, o.background, o.foreground, o.noise_sigma, self._rng, self._noise)

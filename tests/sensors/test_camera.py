@@ -5,6 +5,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
 
 from robline.errors import (
     CameraError,
@@ -15,6 +18,9 @@ from robline.errors import (
 )
 from robline.sensors.camera import (
     CameraModel,
+    _median,
+    _plane_fit,
+    _robust_level,
     find_dot,
     find_dot_near,
     find_dot_nearest,
@@ -335,3 +341,34 @@ def test_a_fiducial_is_told_from_its_partner_by_the_pair() -> None:
     # no pair matches: the nearest, as before
     m = find_dot_of_pair(img, centre, (0.0, 140.0), tol_px=10.0)
     assert np.hypot(m.x_px - partner[0], m.y_px - partner[1]) <= WORST_TOL_PX
+
+
+@given(
+    hnp.arrays(
+        st.sampled_from([np.uint8, np.int16, np.int64]),
+        st.integers(1, 60),
+        elements=st.integers(0, 120),
+    )
+)
+def test_the_counted_median_is_numpys(values: np.ndarray) -> None:
+    assert _median(values) == np.median(values)
+    assert _median(-values.astype(np.int64)) == np.median(-values.astype(np.int64))
+
+
+def test_the_noise_of_an_integer_image_is_counted_as_the_float_image_gives() -> None:
+    rng = np.random.default_rng(8)
+    for shade in (0.0, 0.07):
+        img = render_dot((150.3, 120.6), RADIUS_PX, IMAGE_SIZE, rng=rng, noise_sigma=3.0)
+        img = np.clip(img + shade * np.arange(IMAGE_SIZE[0]), 0, 255).astype(np.uint8)
+        assert _robust_level(img) == _robust_level(img.astype(np.float64))
+        assert _robust_level(img)[1] == pytest.approx(3.0, rel=0.1)
+
+
+def test_the_plane_fit_clips_the_outliers_off_a_known_plane() -> None:
+    rng = np.random.default_rng(9)
+    x, y = rng.uniform(0, 300, 500), rng.uniform(0, 240, 500)
+    v = 40.0 + 0.05 * x - 0.02 * y + rng.normal(0.0, 1.0, 500)
+    v[:40] += 150.0  # a dot's pixels
+    coef, std = _plane_fit(x, y, v)
+    assert coef == pytest.approx([40.0, 0.05, -0.02], abs=0.3)
+    assert std == pytest.approx(1.0, rel=0.15)
