@@ -45,6 +45,7 @@ __all__ = ["CellDatabase", "Change", "FrameRecord", "ModelChange", "Revision", "
 log = logging.getLogger(__name__)
 
 BUSY_TIMEOUT = 10.0  #: how long a writer waits for another writer's lock [s]
+VIEWS_KEPT = 8  #: revisions whose frames `CellDatabase.resolve` keeps in memory
 _SIDECARS = ("-wal", "-shm", "-journal")
 
 
@@ -69,6 +70,9 @@ class CellDatabase:
         """Use `open` or `create`."""
         self.path = path
         self._conn: sqlite3.Connection | None = conn
+        # every frame at a revision, kept: a revision never changes once committed (the
+        # schema's append-only triggers), so `resolve` reads only the head to know which
+        self._views: dict[int, Snapshot] = {}
 
     # ---- opening -------------------------------------------------------
 
@@ -315,9 +319,18 @@ class CellDatabase:
         return dict(self.snapshot(revision).frames)
 
     def resolve(self, a: str, b: str, revision: int | None = None) -> np.ndarray:
-        """T_a_b [m] at `revision`; `a` and `b` must be in the same tree."""
+        """T_a_b [m] at `revision` (default: the head, read now); `a` and `b` must be in the
+        same tree. The frames of a revision are read from the file once (a committed
+        revision never changes) and kept for the last `VIEWS_KEPT` revisions asked."""
         with self._read() as conn:
-            return self._load(conn, revision, [a, b]).resolve(a, b)
+            rev = self._revision(revision, self._head(conn))
+            view = self._views.pop(rev, None)
+            if view is None:
+                view = self._load(conn, rev)
+            self._views[rev] = view  # the newest asked last
+            while len(self._views) > VIEWS_KEPT:
+                del self._views[next(iter(self._views))]
+            return view.resolve(a, b)
 
     def region_model(self, region: str, revision: int | None = None) -> dict[str, Any] | None:
         """The local error model of `region` (a frame of kind region, a name or a path) at

@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from robline.cell.db import CellDatabase, Snapshot
+from robline.cell.db import VIEWS_KEPT, CellDatabase, Snapshot
 from robline.cell.spec import CellSpec, FrameSpec
 from robline.errors import DatabaseError, FrameNotFoundError, RevisionNotFoundError
 from robline.geometry import se3
@@ -501,6 +501,30 @@ def test_resolve_follows_revisions(db: CellDatabase, spec: CellSpec) -> None:
     F = {n: f.T for n, f in spec.frames.items()}
     assert_pose(db.resolve("world", "p1"), F["p_region"] @ T @ F["p1"])
     assert_pose(db.resolve("world", "p1", revision=1), F["p_region"] @ F["p_ref"] @ F["p1"])
+
+
+def test_resolve_sees_another_connections_revision_at_once(
+    db: CellDatabase, spec: CellSpec
+) -> None:
+    F = {n: f.T for n, f in spec.frames.items()}
+    before = db.resolve("world", "p1")  # the head's frames now kept in memory
+    T = se3.trans(0.002, 0.0, 0.0)
+    with CellDatabase.open(db.path) as other:  # another program commits a revision
+        other.set_frame("p_ref", T, "touch-off")
+    assert_pose(db.resolve("world", "p1"), F["p_region"] @ T @ F["p1"])
+    assert_pose(db.resolve("world", "p1", revision=1), before)
+    for rev in range(1, db.head() + 1):  # every kept revision answers as its snapshot
+        assert_pose(db.resolve("p2", "a1", rev), db.snapshot(rev).resolve("p2", "a1"), 0.0)
+    with pytest.raises(FrameNotFoundError, match=r"did you mean.*'p1'"):
+        db.resolve("world", "p11")
+
+
+def test_resolve_keeps_a_bounded_number_of_revisions(db: CellDatabase) -> None:
+    for k in range(VIEWS_KEPT + 3):
+        db.set_frame("p_ref", se3.trans(0.0, 0.0, 0.001 * k), f"touch-off {k}")
+        db.resolve("world", "p1")
+    assert len(db._views) == VIEWS_KEPT
+    assert max(db._views) == db.head()
 
 
 @pytest.mark.parametrize("path", ["p_region/p1", "p_ref/p1", "p_region/p_ref/p1", "world/p1", "p1"])

@@ -409,14 +409,18 @@ def fit(
             )
             + slopes @ c[b:]
         )
-        cond = np.linalg.cond(J)
+        # J = QR: R has J's singular values (its condition, from their SVD) and gives the
+        # least-squares step; below MAX_CONDITION lstsq's cut-off drops none of them
+        Q, R = np.linalg.qr(J)
+        sv = np.linalg.svd(R, compute_uv=False)
+        cond = sv[0] / sv[-1] if sv[-1] > 0 else math.inf
         if not cond < MAX_CONDITION:
             raise LocalMapError(
                 f"the readings do not determine a {model} map (condition "
                 f"{cond:.3g}): look at more features, or at each with more "
                 "than one camera yaw" + (", with the dot at offsets in the image" if yaw else "")
             )
-        step = np.linalg.lstsq(J, rr - pred, rcond=None)[0]
+        step = np.linalg.solve(R, Q.T @ (rr - pred))
         c = c + step
         if np.max(np.abs(step)) < MAP_FIT_STEP_TOL:
             break

@@ -491,13 +491,16 @@ def _check_design(s: MapSetup, robot: Any) -> None:
     """Refuse a set of looks from which no candidate model can be scored (the design only
     depends on where the flange goes, so this is known before any motion)."""
     d = planned_readings(s, robot)
-    scores = [score(d, c, s.lever, s.fits_yaw, s.camera_tilt) for c in s.candidates]
-    if all(sc.mse is None for sc in scores):
-        why = "; ".join(f"{sc.model}: {sc.why}" for sc in scores)
-        raise CalibrationError(
-            f"{STAGE}: the planned looks at {len(set(d.feature))} features "
-            f"of {s.region!r} cannot determine any model ({why})"
-        )
+    scores = []
+    for c in s.candidates:  # the first one that can be scored will do
+        scores.append(score(d, c, s.lever, s.fits_yaw, s.camera_tilt))
+        if scores[-1].mse is not None:
+            return
+    why = "; ".join(f"{sc.model}: {sc.why}" for sc in scores)
+    raise CalibrationError(
+        f"{STAGE}: the planned looks at {len(set(d.feature))} features "
+        f"of {s.region!r} cannot determine any model ({why})"
+    )
 
 
 __all__ = [
