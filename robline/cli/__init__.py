@@ -9,8 +9,15 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import sys
 from collections.abc import Sequence
+
+# robline's matrices are small (a map's Jacobian is a few hundred rows by tens of columns):
+# OpenBLAS's threads only contend for a busy machine's cores with the process's own work
+# (and with a twin's Dask workers, which inherit this). Set before numpy loads it; a user's
+# own setting wins.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from robline import __version__
 from robline.errors import CellFileError, RoblineError, shortened

@@ -17,7 +17,12 @@ from robline.cell.loader import load_cell
 from robline.cell.spec import BASE, FLANGE, WORLD, JointSpec
 from robline.errors import MeshError, RoblineError
 from robline.geometry import inv, pose, rot_x, trans
-from robline.robot.collision import CollisionModelError, CollisionWorld
+from robline.robot.collision import (
+    CollisionModelError,
+    CollisionReport,
+    CollisionWorld,
+    PathCollision,
+)
 from robline.robot.ik import make_solver
 from robline.robot.model import RobotModel, load_example_robot, load_robot
 from robline.robot.shapes import (
@@ -182,6 +187,51 @@ def test_check_path_finds_the_first_colliding_sample(
     assert world.check_path(Q, ignore=[("stylus", "a_board"), ("vacuum", "a_board")]) is None
     with pytest.raises(CollisionModelError, match=r"\(N, 4\)"):
         world.check_path(Q[:, :3])
+
+
+def hit_at(hit: PathCollision | None) -> tuple[int, CollisionReport] | None:
+    """A path's first collision as its sample and pairs (None: free)."""
+    return None if hit is None else (hit.index, hit.report)
+
+
+def test_a_path_asked_again_is_answered_for_the_world_as_it_is_now(
+    scara: RobotModel, tmp_path: Path
+) -> None:
+    """check_path keeps its answers while nothing changes; every change of the world (a
+    body switched off, a pair allowed, a board moved, a part carried, the margin) asks
+    again."""
+    path = tmp_path / "cell.db"
+    with CellDatabase.create(path, load_cell(CELLS / "scara_assembly.yaml")) as db:
+        world = CollisionWorld.from_cell(scara, db, tools=["vacuum"])
+        low, high = (tcf_q(scara, db, "vacuum", over_a_board(h)) for h in (-0.005, 0.030))
+        Q = np.linspace(high, low, 60)
+        first = world.check_path(Q)
+        assert first is not None and first.report.pairs == (("vacuum", "a_board"),)
+        at = hit_at(first)
+        assert hit_at(world.check_path(Q)) == hit_at(world.check_path(Q, dense=True)) == at
+        world.enable("a_board", False)
+        assert world.check_path(Q) is None
+        world.enable("a_board")
+        assert hit_at(world.check_path(Q)) == at
+        world.allow("vacuum", "a_board")
+        assert world.check_path(Q) is None
+        world.forbid("vacuum", "a_board")
+        assert hit_at(world.check_path(Q)) == at
+        with world.allowing(("vacuum", "a_board")):
+            assert world.check_path(Q) is None
+        assert world.check_path(Q, ignore=[("vacuum", "a_board")]) is None
+        assert hit_at(world.check_path(Q)) == at
+        free = Q[:20]  # the board's top 30 mm below the cup at most
+        assert world.check_path(free) is None
+        world.margin = 0.040  # [m]: nearer than this counts
+        world._make_data()  # the margin reaches the pairs' requests as `from_cell` sets it
+        assert world.check_path(free) is not None
+        world.margin = 0.0
+        world._make_data()
+        assert world.check_path(free) is None
+        db.set_frame("a_board", db.frame("a_board").T @ trans(0, 0, 0.050), "test: higher")
+        world.update_static_poses(db)  # the board 50 mm higher: the free part hits it
+        assert world.check_path(free) is not None
 
 
 def test_attach_and_detach_a_part(scara: RobotModel, db: CellDatabase) -> None:

@@ -42,6 +42,7 @@ Not thread-safe: one world per thread.
 
 from __future__ import annotations
 
+import hashlib
 import math
 import warnings
 from collections import Counter
@@ -69,6 +70,9 @@ Pair = tuple[str, str]
 #: a path of fewer samples is checked sample by sample: the bounds' fixed cost (about fifty
 #: numpy calls) is more than the dense check's there
 SWEEP_MIN = 256
+#: paths whose answers `check_path` keeps while the world stays as it is (a calibration
+#: stage checks a move when it plans it and again when it makes it)
+MEMO_PATHS = 4096
 _RANK = {"link": 0, "tool": 1, "held": 2, "fixture": 3, "part": 3}  # report order: moving first
 
 
@@ -132,6 +136,11 @@ class CollisionWorld:
         if not (math.isfinite(margin) and margin >= 0.0):
             raise CollisionModelError(f"margin must be a length >= 0 [m], found {margin!r}")
         self.robot, self.margin, self._base_dir = robot, float(margin), base_dir
+        # what the bodies' placements and switches are now: every change counts one more
+        # (pair activity is read from `_on` itself); the paths checked in that state, by key
+        self._version = 0
+        self._memo: dict[bytes, PathCollision | None] = {}
+        self._memo_of: tuple[int, float] = (-1, 0.0)
         self._model = robot.model
         self._data = robot.model.createData()
         self._gm = pin.GeometryModel()
@@ -291,6 +300,7 @@ class CollisionWorld:
         self._set_activity(self._ids(self._allowed | {k for k, n in self._suspended.items() if n}))
         self._bp = pin.BroadPhaseManager_NaiveCollisionManager(self._model, self._gm, self._gd)
         self._collect = pin.CollisionCallBackCollect(self._gm, self._gd)
+        self._version += 1
 
     # ---- objects -------------------------------------------------------
 
@@ -330,6 +340,7 @@ class CollisionWorld:
                 use = on
             self._gm.geometryObjects[gid].disableCollision = not use
             self._enabled[gid] = use
+        self._version += 1
 
     def enable(self, name: str, on: bool = True) -> None:
         """Switch an object on or off (e.g. a tool that is not mounted)."""
@@ -364,6 +375,7 @@ class CollisionWorld:
             T_m_frame @ self._T_geom[name]
         )
         self._sweep.place(self._static_gid[name])
+        self._version += 1
 
     def update_static_poses(self, db: CellDatabase, keep_placed: bool = True) -> None:
         """Re-place fixtures and parts at the database's poses (after a calibration moved a
@@ -520,6 +532,28 @@ class CollisionWorld:
             )
         if not len(Q):
             return None
+        state = (self._version, self.margin)
+        if state != self._memo_of:  # the world changed: no answer before holds
+            self._memo.clear()
+            self._memo_of = state
+        ignored = np.array(sorted(self._ids(self._keys(ignore))), dtype=np.int64)
+        digest = hashlib.blake2b(digest_size=20)
+        for part in (self._on, ignored, np.array([dense], dtype=bool), Q):
+            digest.update(part.tobytes())
+            digest.update(b"|")
+        digest.update(repr(Q.shape).encode())
+        key = digest.digest()
+        if key in self._memo:  # the same path asked in the same state: the same answer
+            return self._memo[key]
+        hit = self._check_path(Q, ignore, dense)
+        if len(self._memo) < MEMO_PATHS:
+            self._memo[key] = hit
+        return hit
+
+    def _check_path(
+        self, Q: np.ndarray, ignore: Iterable[Pair], dense: bool
+    ) -> PathCollision | None:
+        """`check_path` without its memo."""
         query = None
         if not dense and len(Q) >= SWEEP_MIN:
             query = PathQuery(Q, *self.path_state(ignore))
