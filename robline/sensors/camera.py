@@ -158,6 +158,30 @@ def _plane(coef: np.ndarray, x0: int, y0: int, h: int, w: int) -> np.ndarray:
     return (coef[0] + coef[1] * xs) + coef[2] * ys
 
 
+def _components(binary: np.ndarray) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
+    """`cv2.connectedComponentsWithStats` (8-connected) of a 0/1 image, run only on the
+    rectangle that holds its ones (and a pixel around it): the same components in the same
+    (raster) order, their statistics and centroids in the whole image's pixels; the
+    background's (label 0) statistics are those of the rectangle."""
+    rows, cols = np.flatnonzero(binary.any(axis=1)), np.flatnonzero(binary.any(axis=0))
+    if not len(rows):
+        return cv2.connectedComponentsWithStats(binary, connectivity=8)
+    h, w = binary.shape
+    # OpenCV labels by 2 x 2 blocks: the rectangle starts on an even row and column, so
+    # that its blocks are the whole image's and the labels come in the same order
+    r0, r1 = max(int(rows[0]) - 2, 0) // 2 * 2, min(int(rows[-1]) + 2, h)
+    c0, c1 = max(int(cols[0]) - 2, 0) // 2 * 2, min(int(cols[-1]) + 2, w)
+    n, inner, stats, centroids = cv2.connectedComponentsWithStats(
+        np.ascontiguousarray(binary[r0:r1, c0:c1]), connectivity=8
+    )
+    labels = np.zeros(binary.shape, dtype=inner.dtype)
+    labels[r0:r1, c0:c1] = inner
+    stats[1:, cv2.CC_STAT_LEFT] += c0
+    stats[1:, cv2.CC_STAT_TOP] += r0
+    centroids[1:] += (c0, r0)
+    return n, labels, stats, centroids
+
+
 class DotOptions(TypedDict, total=False):
     """`find_dot`'s options, as `find_dot_near` and `find_dot_nearest` pass them on."""
 
@@ -234,7 +258,7 @@ def find_dot(
     otsu, _ = cv2.threshold(scaled, 0, 255, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
     thr = max(lo + otsu * (hi - lo) / 255.0, min_snr * noise)
     binary = (g > thr).astype(np.uint8)
-    n, labels, stats, centroids = cv2.connectedComponentsWithStats(binary, connectivity=8)
+    n, labels, stats, centroids = _components(binary)
     areas = stats[1:, cv2.CC_STAT_AREA]
     order = np.argsort(areas)[::-1] + 1  # labels, largest blob first
     if n <= 1 or stats[order[0], cv2.CC_STAT_AREA] < min_area_px:
@@ -302,7 +326,9 @@ def find_dot(
     wgt = np.where(window, sub - bg_map, 0.0)
     total = float(wgt.sum())
     inner = cv2.erode(blob, kern).astype(bool)
-    plateau = float(np.median(sub[inner])) if inner.any() else float(sub[blob.astype(bool)].max())
+    plateau = (
+        _median(levels[ya:yb, xa:xb][inner]) if inner.any() else float(sub[blob.astype(bool)].max())
+    )
     contrast = plateau - bg
     if total <= 0 or contrast <= 0:
         raise DotNotFoundError(

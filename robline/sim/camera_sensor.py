@@ -97,21 +97,26 @@ class VirtualCamera:
         T_v_w = inv(self._state.T_w_tcf(self.name))
         m, o = self._true_model, self._optics
         w, h = m.image_size
-        out = []
         parts = self._state.part_poses() if self._on_part else {}
-        for name, r in self._dots.items():
-            if name in self._on_part:
-                part, T_part_f = self._on_part[name]
-                p = T_v_w @ (parts[part] @ T_part_f)[:, 3]
+        poses = self._state.truth.poses  # the fixed frames' true poses in world
+        names = list(self._dots)
+        P = np.empty((4, len(names)))  # every dot's true position in world (homogeneous)
+        for i, name in enumerate(names):
+            on_part = self._on_part.get(name)
+            if on_part is not None:
+                P[:, i] = (parts[on_part[0]] @ on_part[1])[:, 3]
             else:
-                p = T_v_w @ self._state.truth.T_w(name)[:, 3]
-            x, y = m.vision_to_pixel(p[0], p[1])
-            reach = r / m.pixel_size_xy[0] + 4 * self._blur(p[2]) + 2  # [px], generous
-            if abs(p[2]) > o.view_depth:
-                continue
-            if -reach <= x <= w - 1 + reach and -reach <= y <= h - 1 + reach:
-                out.append((name, float(p[0]), float(p[1]), float(p[2])))
-        return out
+                P[:, i] = poses[name][:, 3]
+        V = T_v_w @ P  # in the true vision frame [m]
+        x, y = m.vision_to_pixel(V[0], V[1])
+        radius = np.array([self._dots[n] for n in names])
+        blur = o.blur_sigma + o.defocus_blur * np.maximum(0.0, np.abs(V[2]) - o.depth_of_field)
+        reach = radius / m.pixel_size_xy[0] + 4 * blur + 2  # [px], generous
+        seen = (np.abs(V[2]) <= o.view_depth) & (-reach <= x) & (x <= w - 1 + reach)
+        seen &= (-reach <= y) & (y <= h - 1 + reach)
+        return [
+            (names[i], float(V[0, i]), float(V[1, i]), float(V[2, i])) for i in np.flatnonzero(seen)
+        ]
 
     def _blur(self, z: float) -> float:
         o = self._optics

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 import pytest
 from hypothesis import given
@@ -18,6 +19,7 @@ from robline.errors import (
 )
 from robline.sensors.camera import (
     CameraModel,
+    _components,
     _median,
     _plane_fit,
     _robust_level,
@@ -372,3 +374,20 @@ def test_the_plane_fit_clips_the_outliers_off_a_known_plane() -> None:
     coef, std = _plane_fit(x, y, v)
     assert coef == pytest.approx([40.0, 0.05, -0.02], abs=0.3)
     assert std == pytest.approx(1.0, rel=0.15)
+
+
+def test_components_of_the_rectangle_are_opencvs_of_the_whole_image() -> None:
+    rng = np.random.default_rng(12)
+    for case in range(300):
+        b = np.zeros((IMAGE_SIZE[1], IMAGE_SIZE[0]), np.uint8)
+        for _ in range(int(rng.integers(0, 10))):  # blobs, at the borders too
+            y, x = rng.integers(0, IMAGE_SIZE[1]), rng.integers(0, IMAGE_SIZE[0])
+            b[y : y + int(rng.integers(1, 30)), x : x + int(rng.integers(1, 30))] = 1
+        if case % 3 == 0:  # specks all over
+            b |= (rng.random(b.shape) < 0.002).astype(np.uint8)
+        n, labels, stats, centroids = cv2.connectedComponentsWithStats(b, connectivity=8)
+        got = _components(b)
+        assert got[0] == n
+        np.testing.assert_array_equal(got[1], labels)  # the same labels, in the same order
+        np.testing.assert_array_equal(got[2][1:], stats[1:])
+        np.testing.assert_allclose(got[3][1:], centroids[1:], rtol=0, atol=1e-9)
