@@ -72,7 +72,16 @@ class Snapshot:
     `a_region` among its ancestors (each component an ancestor of the next).
     """
 
-    __slots__ = ("_hint_names", "_ids", "_models", "_poses", "_records", "head", "revision")
+    __slots__ = (
+        "_chains",
+        "_hint_names",
+        "_ids",
+        "_models",
+        "_poses",
+        "_records",
+        "head",
+        "revision",
+    )
 
     def __init__(
         self,
@@ -89,6 +98,7 @@ class Snapshot:
         self._ids = ids or {}
         self._hint_names = hint_names or records.keys
         self._poses: dict[str, tuple[str, np.ndarray]] = {}
+        self._chains: dict[tuple[str, str], np.ndarray] = {}  # (a, b) -> T_a_b, read-only
         self._models = models or {}  # region -> (revision that set it, model)
 
     @property
@@ -175,7 +185,14 @@ class Snapshot:
         return self._root_pose(self.frame(name).name)[1].copy()
 
     def resolve(self, a: str, b: str) -> np.ndarray:
-        """T_a_b [m]: frame b in frame a. Both must be in the same tree."""
+        """T_a_b [m]: frame b in frame a (a new array). Both must be in the same tree."""
+        T = self._chains.get((a, b))
+        if T is None:
+            T = self._chains[(a, b)] = self._resolve(a, b)
+            T.flags.writeable = False
+        return T.copy()
+
+    def _resolve(self, a: str, b: str) -> np.ndarray:
         root_a, T_ra = self._root_pose(self.frame(a).name)
         root_b, T_rb = self._root_pose(self.frame(b).name)
         if root_a != root_b:

@@ -381,23 +381,22 @@ class CollisionWorld:
         """Re-place fixtures and parts at the database's poses (after a calibration moved a
         board). Parts released by `detach` keep that pose unless `keep_placed` is False.
         At the revision the world last read, only the released parts move (back)."""
-        revision = db.head()
+        revision = db.head()  # the database keeps a revision's frames (`resolve`)
         if revision == self._static_revision:
             if not keep_placed and self._placed:
-                snap = db.snapshot(revision)
                 for name in self._placed:
-                    self._place_static(name, snap.resolve(BASE, name))
+                    self._place_static(name, db.resolve(BASE, name, revision))
                 self._placed.clear()
             return
-        snap = db.snapshot(revision)
         self._static_revision = revision
-        self._T_m_world = snap.resolve(BASE, WORLD)
+        self._T_m_world = db.resolve(BASE, WORLD, revision)
         if not keep_placed:
             self._placed.clear()
         for name in self._static_gid:
             placed = self._placed.get(name)
             self._place_static(
-                name, snap.resolve(BASE, name) if placed is None else self._T_m_world @ placed
+                name,
+                db.resolve(BASE, name, revision) if placed is None else self._T_m_world @ placed,
             )
 
     def update_tool_poses(self, db: CellDatabase) -> None:
@@ -565,7 +564,9 @@ class CollisionWorld:
         with self.allowing(*ignore):
             for i in samples:  # the dense check has the last word on each candidate
                 if compute(model, data, bp, Q[i], True):
-                    return PathCollision(i, Q[i].copy(), self._report(Q[i]))
+                    q = Q[i].copy()
+                    q.flags.writeable = False  # the memo hands the same answer out again
+                    return PathCollision(i, q, self._report(Q[i]))
         return None
 
     def bounds_pay(self, query: PathQuery | None = None) -> bool:
