@@ -73,6 +73,7 @@ class CellDatabase:
         # every frame at a revision, kept: a revision never changes once committed (the
         # schema's append-only triggers), so `resolve` reads only the head to know which
         self._views: dict[int, Snapshot] = {}
+        self._missed = 0  # the revision `resolve` last read without keeping it
 
     # ---- opening -------------------------------------------------------
 
@@ -320,13 +321,18 @@ class CellDatabase:
 
     def resolve(self, a: str, b: str, revision: int | None = None) -> np.ndarray:
         """T_a_b [m] at `revision` (default: the head, read now); `a` and `b` must be in the
-        same tree. The frames of a revision are read from the file once (a committed
-        revision never changes) and kept for the last `VIEWS_KEPT` revisions asked."""
+        same tree. A revision asked twice running has its frames read from the file once
+        more and kept (a committed revision never changes), for the last `VIEWS_KEPT`
+        revisions so asked; a revision asked once (a writer committing all the time) reads
+        only the frames of the two chains."""
         with self._read() as conn:
             rev = self._revision(revision, self._head(conn))
             view = self._views.pop(rev, None)
             if view is None:
-                view = self._load(conn, rev)
+                if rev != self._missed:  # asked once: read only the two chains' frames
+                    self._missed = rev
+                    return self._load(conn, rev, [a, b]).resolve(a, b)
+                view = self._load(conn, rev)  # asked again: keep the revision's frames
             self._views[rev] = view  # the newest asked last
             while len(self._views) > VIEWS_KEPT:
                 del self._views[next(iter(self._views))]

@@ -519,10 +519,12 @@ def test_resolve_sees_another_connections_revision_at_once(
         db.resolve("world", "p11")
 
 
-def test_resolve_keeps_a_bounded_number_of_revisions(db: CellDatabase) -> None:
+def test_resolve_keeps_the_revisions_asked_twice_a_bounded_number(db: CellDatabase) -> None:
     for k in range(VIEWS_KEPT + 3):
         db.set_frame("p_ref", se3.trans(0.0, 0.0, 0.001 * k), f"touch-off {k}")
-        db.resolve("world", "p1")
+        db.resolve("world", "p1")  # asked once: nothing kept
+        assert db.head() not in db._views
+        db.resolve("world", "p2")  # asked again: its frames kept
     assert len(db._views) == VIEWS_KEPT
     assert max(db._views) == db.head()
 
