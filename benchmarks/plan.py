@@ -113,8 +113,11 @@ def _floor(job: Any, q0: Any) -> tuple[dict[str, float], dict[str, int]]:
     from robline.robot.collision import CollisionWorld
 
     f = Floor()
+    # a path's check, without the memo of the answers it gave (timed again, it would answer
+    # from there)
+    path_check = "_check_path" if hasattr(CollisionWorld, "_check_path") else "check_path"
     f.wrap(
-        CollisionWorld, "check_path", "collision (paths, samples)", lambda self, Q, *a, **k: len(Q)
+        CollisionWorld, path_check, "collision (paths, samples)", lambda self, Q, *a, **k: len(Q)
     )
     if hasattr(CollisionWorld, "bound"):  # a plan's paths bounded at once, then certified
         f.wrap(CollisionWorld, "bound", "collision (a plan's paths bounded at once)")

@@ -84,7 +84,7 @@ def _batch(
     q = np.empty((n, nq))
     q[first], q[~first] = q0, b.q
     good = np.ones(len(lines), dtype=bool)
-    good[np.unique(owner[~first][~b.ok])] = False
+    good[owner[~first][~b.ok]] = False
     # each line's end on its start's branch (one scalar solve, as LineIK does)
     for k, (_, ln, _, _) in enumerate(lines):
         if not good[k]:
@@ -103,12 +103,12 @@ def _batch(
     vel = np.array([ln.vel for _, ln, _, _ in lines])
     step = np.abs(np.diff(q, axis=0)) / (vel[owner[1:]] * (h * JUMP_MARGIN)[:, None])
     jump = inner & (step.max(axis=1) > 1.0)
-    good[np.unique(owner[1:][jump])] = False
+    good[owner[1:][jump]] = False
     mid = 0.5 * (q[1:] + q[:-1])
     dev = np.zeros(n - 1)
     fk = batch_fk(solver.robot)
     p_e = np.array([ln.p_e for _, ln, _, _ in lines])
-    for key in np.unique(p_e, axis=0):  # one FK per tool point (usually one)
+    for key in np.array(list(dict.fromkeys(map(tuple, p_e.tolist())))):  # one FK per tool point
         sel = np.flatnonzero(inner & (p_e[owner[1:]] == key).all(axis=1))
         if not len(sel):
             continue
@@ -123,7 +123,7 @@ def _batch(
         d *= d
         dev[sel] = np.sqrt(d.sum(axis=1))
     tol = np.array([ln.request.path_tolerance for _, ln, _, _ in lines])
-    good[np.unique(owner[1:][inner & (dev > tol[owner[1:]])])] = False
+    good[owner[1:][inner & (dev > tol[owner[1:]])]] = False
     return [
         _finish(ln, t[a : a + c], q[a : a + c].copy()) if good[k] else None
         for k, ((_, ln, _, _), a, c) in enumerate(zip(lines, starts.tolist(), counts.tolist()))

@@ -269,7 +269,7 @@ def _kabsch(r: _Rows) -> tuple[np.ndarray, np.ndarray] | None:
     Pl: list[np.ndarray] = []
     Ql: list[np.ndarray] = []
     wl: list[float] = []
-    for i in np.unique(r.feat):
+    for i in sorted(set(r.feat.tolist())):
         k = r.feat == i
         if k.sum() != 3 or np.ptp(r.s[k]) > 0:
             return None

@@ -93,7 +93,7 @@ class Bodies:
                     int(np.searchsorted(self.mjoint, j, "right")),
                 ),
             )
-            for j in np.unique(self.mjoint)
+            for j in sorted(set(self.mjoint.tolist()))
         ]
         self._covers: dict[int, Cover] = {}
         self._geometry: dict[int, coal.CollisionGeometry] = {}

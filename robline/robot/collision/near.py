@@ -199,7 +199,7 @@ def _fine_close(
     out = np.zeros(len(g), dtype=bool)
     nsnap = len(b.snaps)
     key = g * nsnap + k
-    for u in np.unique(key).tolist():
+    for u in sorted(set(key.tolist())):
         sel = np.flatnonzero(key == u)
         gi, ki = divmod(u, nsnap)
         centres, radii = b.snaps[ki].fine[gi]
