@@ -16,6 +16,7 @@ the straight line in joint space; otherwise Ruckig synchronises time only.
 from __future__ import annotations
 
 import math
+import threading
 from collections.abc import Sequence
 
 import numpy as np
@@ -94,6 +95,8 @@ def plan_joint_move(
     0, dt, 2dt, ... [s] and at exactly the Ruckig duration, where q is exactly `q1`
     (the last interval lies in [dt/2, 3dt/2)); `qd`, `qdd` are Ruckig's own. A move of
     zero length is one sample. Raises TrajectoryError for bad input or a Ruckig failure.
+    A move asked again (the same ends, limits and period) is copied from the last
+    `MOVES_KEPT` planned: new arrays each time.
     """
     check_scale_dt(scale, dt)
     a = check_joints(q0, limits, "joint move start")
@@ -102,10 +105,32 @@ def plan_joint_move(
         z = np.zeros((1, len(a)))
         return JointTrajectory(np.zeros(1), b[None, :].copy(), z, z.copy(), "joint")
     vel, acc, jerk = check_rate_limits(limits, scale)
-    prof = time_rest_to_rest(a, b, vel, acc, jerk)
-    t = sample_times(prof.duration, dt)
-    q, qd, qdd = prof.sample(t)
-    q[0], q[-1] = a, b  # exact ends (Ruckig's are within rounding)
-    qd[0] = qd[-1] = 0.0
-    qdd[0] = qdd[-1] = 0.0
-    return JointTrajectory(t, q, qd, qdd, "joint")
+    key = b"|".join(x.tobytes() for x in (a, b, vel, acc, jerk, np.array([dt])))
+    memo = _memo()
+    kept = memo.pop(key, None)
+    if kept is None:
+        prof = time_rest_to_rest(a, b, vel, acc, jerk)
+        t = sample_times(prof.duration, dt)
+        q, qd, qdd = prof.sample(t)
+        q[0], q[-1] = a, b  # exact ends (Ruckig's are within rounding)
+        qd[0] = qd[-1] = 0.0
+        qdd[0] = qdd[-1] = 0.0
+        kept = (t, q, qd, qdd)
+    memo[key] = kept  # the newest last
+    if len(memo) > MOVES_KEPT:
+        del memo[next(iter(memo))]
+    t, q, qd, qdd = kept
+    return JointTrajectory(t.copy(), q.copy(), qd.copy(), qdd.copy(), "joint")
+
+
+#: joint moves `plan_joint_move` keeps (per thread), the last asked: a calibration stage
+#: plans each of its moves when it is checked and again when it is made
+MOVES_KEPT = 1024
+_local = threading.local()
+
+
+def _memo() -> dict[bytes, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
+    memo = getattr(_local, "memo", None)
+    if memo is None:
+        memo = _local.memo = {}
+    return memo

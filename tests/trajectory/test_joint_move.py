@@ -10,6 +10,7 @@ import ruckig
 
 from robline.errors import TrajectoryError
 from robline.trajectory import check_limits, plan_joint_move
+from robline.trajectory import joint as joint_mod
 from robline.trajectory import profile as prof_mod
 from robline.trajectory.profile import sample_times, sample_with_at_time, time_rest_to_rest
 from robline.trajectory.types import SAMPLE_DT
@@ -119,6 +120,23 @@ def test_plans_do_not_share_arrays(ur5) -> None:
         assert np.array_equal(getattr(first, name), value)
         for other in (second.t, second.q, second.qd, second.qdd):
             assert not np.shares_memory(getattr(first, name), other)
+
+
+def test_a_move_asked_again_is_the_same_move_in_new_arrays(ur5) -> None:
+    (a0, a1), (b0, b1) = _pairs(ur5, 2, seed=13)
+    first = plan_joint_move(a0, a1, ur5.limits, 0.5)
+    first.q[1] += 1.0  # a caller's own edit does not reach the kept move
+    again = plan_joint_move(a0, a1, ur5.limits, 0.5)
+    fresh = joint_mod._memo().clear() or plan_joint_move(a0, a1, ur5.limits, 0.5)
+    for name in ("t", "q", "qd", "qdd"):
+        assert np.array_equal(getattr(again, name), getattr(fresh, name))
+        assert not np.shares_memory(getattr(again, name), getattr(fresh, name))
+    assert plan_joint_move(a0, a1, ur5.limits, 0.6).duration == pytest.approx(
+        fresh.duration * 0.5 / 0.6, rel=DURATION_RTOL
+    )  # another speed is another move
+    for k in range(joint_mod.MOVES_KEPT + 5):  # the memo stays bounded
+        plan_joint_move(b0, b1 + 1e-4 * k / joint_mod.MOVES_KEPT, ur5.limits)
+    assert len(joint_mod._memo()) == joint_mod.MOVES_KEPT
 
 
 def test_never_asks_ruckig_for_waypoints(ur5) -> None:
