@@ -7,7 +7,8 @@ checkout against another checkout (a revision's tree), run alternately in one ru
 Each command is run `--repeat` times per checkout, the two interleaved, each in a new
 `python -c` that puts its checkout first on sys.path and calls `robline.cli.main`; the
 median and the best wall time are printed with the ratio of the medians, and the load
-average before and after (the machine is shared: the ratio is the figure).
+average before and after (the machine is shared: the ratio is the figure). Each command
+runs once in each checkout first and bytecode may be written, as an installed robline's is.
 """
 
 from __future__ import annotations
@@ -38,10 +39,14 @@ def once(tree: Path, argv: list[str]) -> float:
         "except SystemExit:\n"
         "    pass\n"
     )
+    # bytecode may be written, as an installed robline's is (this machine's shell sets
+    # PYTHONDONTWRITEBYTECODE: every module would be compiled again on every run)
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
     t0 = time.perf_counter()
     subprocess.run(
         [sys.executable, "-c", code],
         cwd=tree,
+        env=env,
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
         check=False,
@@ -55,6 +60,9 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=15)
     args = ap.parse_args()
     trees = {"this": ROOT, "other": args.other.resolve()}
+    for tree in trees.values():  # the bytecode written once
+        for argv in COMMANDS:
+            once(tree, argv)
     print(f"load average before: {os.getloadavg()[0]:.2f}")
     print("| command | this median [s] | this best | other median [s] | other best | this / other |")
     print("|---|---|---|---|---|---|")
