@@ -85,6 +85,8 @@ _RING_PX = 10
 _GRID_PX = 4
 #: robust noise floor [grey levels]: uint8 quantisation alone has sigma 1/sqrt(12)
 _MIN_NOISE = 0.29
+#: `_median` counts integer levels spread over up to this many values (16-bit images)
+_COUNTED_RANGE = 1 << 17
 
 
 def _median(values: np.ndarray) -> float:
@@ -93,7 +95,9 @@ def _median(values: np.ndarray) -> float:
     if values.dtype.kind not in "iu" or values.size == 0:
         return float(np.median(values))
     flat = values.ravel().astype(np.int64)
-    lo = int(flat.min())
+    lo, hi = int(flat.min()), int(flat.max())
+    if hi - lo > max(4 * flat.size, _COUNTED_RANGE):  # sparse levels: counting costs more
+        return float(np.median(values))
     cum = np.cumsum(np.bincount(flat - lo))
     k = flat.size // 2
     upper = int(np.searchsorted(cum, k, side="right"))  # the k-th smallest (0-based)
@@ -160,9 +164,9 @@ def _plane(coef: np.ndarray, x0: int, y0: int, h: int, w: int) -> np.ndarray:
 
 def _components(binary: np.ndarray) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
     """`cv2.connectedComponentsWithStats` (8-connected) of a 0/1 image, run only on the
-    rectangle that holds its ones (and a pixel around it): the same components in the same
-    (raster) order, their statistics and centroids in the whole image's pixels; the
-    background's (label 0) statistics are those of the rectangle."""
+    rectangle that holds its ones (two pixels more around them, its corner on an even row
+    and column): the same labels in the same order, their statistics and centroids in the
+    whole image's pixels; the background's (label 0) statistics are the rectangle's."""
     rows, cols = np.flatnonzero(binary.any(axis=1)), np.flatnonzero(binary.any(axis=0))
     if not len(rows):
         return cv2.connectedComponentsWithStats(binary, connectivity=8)

@@ -391,3 +391,8 @@ def test_components_of_the_rectangle_are_opencvs_of_the_whole_image() -> None:
         np.testing.assert_array_equal(got[1], labels)  # the same labels, in the same order
         np.testing.assert_array_equal(got[2][1:], stats[1:])
         np.testing.assert_allclose(got[3][1:], centroids[1:], rtol=0, atol=1e-9)
+
+
+def test_the_median_of_sparse_integer_levels_is_numpys_without_counting() -> None:
+    values = np.array([0, 7, 2**40, -(2**35), 12], dtype=np.int64)  # a range no count holds
+    assert _median(values) == np.median(values) == 7.0

@@ -531,6 +531,7 @@ class CollisionWorld:
             )
         if not len(Q):
             return None
+        ignore = list(ignore)  # read twice: for the key, then by the check
         state = (self._version, self.margin)
         if state != self._memo_of:  # the world changed: no answer before holds
             self._memo.clear()
