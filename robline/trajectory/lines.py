@@ -124,13 +124,59 @@ def _batch(
         dev[sel] = np.sqrt(d.sum(axis=1))
     tol = np.array([ln.request.path_tolerance for _, ln, _, _ in lines])
     good[owner[1:][inner & (dev > tol[owner[1:]])]] = False
+    return _finish(lines, t, q, starts, counts, good, owner)
+
+
+def _finish(
+    lines: list[tuple[int, PreparedLine, np.ndarray, np.ndarray]],
+    t: np.ndarray,
+    q: np.ndarray,
+    starts: np.ndarray,
+    counts: np.ndarray,
+    good: np.ndarray,
+    owner: np.ndarray,
+) -> list[JointTrajectory | None]:
+    """Each good line ended at its goal, its rates checked and its derivatives, as
+    `PreparedLine.timed` does for one line (None: beyond a limit, a retiming: planned
+    alone): the finite differences over all samples at once, those that straddle two lines
+    left out, each line's peaks by `reduceat`."""
+    n, nq = q.shape
+    q = q.copy()
+    for k, ((_, ln, _, _), a, c) in enumerate(zip(lines, starts.tolist(), counts.tolist())):
+        if good[k]:
+            ln.end_at_goal(q[a : a + c])  # its last row, in place
+    h = np.diff(t)
+    with np.errstate(divide="ignore", invalid="ignore"):  # across two lines: left out below
+        d1 = np.diff(q, axis=0) / h[:, None]
+        d2 = np.diff(d1, axis=0) / (t[2:] - t[:-2])[:, None]
+        d3 = np.diff(d2, axis=0) / (t[3:] - t[:-3])[:, None]
+    rates = (d1, 2.0 * d2, 6.0 * d3)  # check.finite_rates
+    ok = good.copy()
+    limits = [np.array([getattr(ln, x) for _, ln, _, _ in lines]) for x in ("vel", "acc", "jrk")]
+    for order, (rate, lim) in enumerate(zip(rates, limits), start=1):  # line.rate_factor
+        m = len(rate)
+        if not m:
+            continue
+        peaks = np.zeros((n, nq))  # a row's |rate| where its samples lie in one line
+        within = np.flatnonzero(owner[:m] == owner[order : order + m])
+        peaks[within] = np.abs(rate[within])
+        r = np.maximum.reduceat(peaks, starts, axis=0) / lim  # (lines, nq)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ok &= ~((r > 1.0) & (r ** (-1.0 / order) < 1.0)).any(axis=1)
+    qd, qdd = np.zeros((n, nq)), np.zeros((n, nq))  # line.derivatives: 0 at each line's ends
+    i = np.flatnonzero(owner[:-2] == owner[2:]) + 1  # the samples inside a line
+    a_, b_ = h[i - 1][:, None], h[i][:, None]
+    qd[i] = (b_ * d1[i - 1] + a_ * d1[i]) / (a_ + b_)
+    qdd[i] = rates[1][i - 1]
     return [
-        _finish(ln, t[a : a + c], q[a : a + c].copy()) if good[k] else None
-        for k, ((_, ln, _, _), a, c) in enumerate(zip(lines, starts.tolist(), counts.tolist()))
+        JointTrajectory(
+            t[a : a + c].copy(),
+            q[a : a + c].copy(),
+            qd[a : a + c].copy(),
+            qdd[a : a + c].copy(),
+            "line",
+        )
+        if ok[k]
+        else None
+        for k, (a, c) in enumerate(zip(starts.tolist(), counts.tolist()))
     ]
-
-
-def _finish(ln: PreparedLine, t: np.ndarray, q: np.ndarray) -> JointTrajectory | None:
-    """The line's end at its goal, its rates checked and its derivatives (None: beyond a
-    limit, a retiming: planned alone)."""
-    return ln.timed(t, q)[0]
