@@ -94,11 +94,13 @@ def _median(values: np.ndarray) -> float:
     levels and their differences), which is linear in their count."""
     if values.dtype.kind not in "iu" or values.size == 0:
         return float(np.median(values))
-    flat = values.ravel().astype(np.int64)
+    flat = values.ravel()
+    if flat.dtype == np.uint64:  # bincount takes no uint64
+        flat = flat.astype(np.int64)
     lo, hi = int(flat.min()), int(flat.max())
     if hi - lo > max(4 * flat.size, _COUNTED_RANGE):  # sparse levels: counting costs more
         return float(np.median(values))
-    cum = np.cumsum(np.bincount(flat - lo))
+    cum = np.cumsum(np.bincount(flat - lo if lo else flat))
     k = flat.size // 2
     upper = int(np.searchsorted(cum, k, side="right"))  # the k-th smallest (0-based)
     if flat.size % 2:
@@ -114,7 +116,8 @@ def _robust_level(image: np.ndarray) -> tuple[float, float]:
     (differences from a half-integer median doubled)."""
     med = _median(image[::_GRID_PX, ::_GRID_PX])
     if image.dtype.kind in "iu":
-        diff = np.diff(image[::2].astype(np.int64), axis=1)  # every other row is plenty
+        wide = np.int32 if image.dtype.itemsize <= 2 else np.int64  # signed differences
+        diff = np.diff(image[::2].astype(wide, copy=False), axis=1)  # every other row is plenty
         twice = round(2.0 * _median(diff))
         mad = _median(np.abs(2 * diff - twice)) / 2.0
     else:
@@ -234,7 +237,10 @@ def find_dot(
         )
     if img.ndim != 2 or img.size == 0:
         raise CameraError(f"expected a 2-D grey-scale image, got an array of shape {img.shape}")
-    levels = img.astype(np.int64) if img.dtype.kind in "iub" else img.astype(np.float64)
+    if img.dtype.kind in "iub":  # grey levels as integers, wide enough for their differences
+        levels = img.astype(np.int32 if img.dtype.itemsize <= 2 else np.int64)
+    else:
+        levels = img.astype(np.float64)
     if not bright:
         levels = -levels
     f = levels.astype(np.float64)

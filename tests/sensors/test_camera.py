@@ -347,7 +347,7 @@ def test_a_fiducial_is_told_from_its_partner_by_the_pair() -> None:
 
 @given(
     hnp.arrays(
-        st.sampled_from([np.uint8, np.int16, np.int64]),
+        st.sampled_from([np.uint8, np.uint16, np.int16, np.int32, np.int64, np.uint64]),
         st.integers(1, 60),
         elements=st.integers(0, 120),
     )
