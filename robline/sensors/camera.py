@@ -237,12 +237,11 @@ def find_dot(
         )
     if img.ndim != 2 or img.size == 0:
         raise CameraError(f"expected a 2-D grey-scale image, got an array of shape {img.shape}")
-    if img.dtype.kind in "iub":  # grey levels as integers, wide enough for their differences
-        levels = img.astype(np.int32 if img.dtype.itemsize <= 2 else np.int64)
-    else:
-        levels = img.astype(np.float64)
+    wide = np.int32 if img.dtype.itemsize <= 2 else np.int64
+    # grey levels as integers (wide enough for their differences) when they are integers
+    levels: np.ndarray = img.astype(wide if img.dtype.kind in "iub" else np.float64)
     if not bright:
-        levels = -levels
+        levels = np.negative(levels)
     f = levels.astype(np.float64)
     h, w = f.shape
     bg0, noise = _robust_level(levels)
