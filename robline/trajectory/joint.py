@@ -125,7 +125,7 @@ def plan_joint_move(
 
 #: joint moves `plan_joint_move` keeps (per thread), the last asked: a calibration stage
 #: plans each of its moves when it is checked and again when it is made
-MOVES_KEPT = 1024
+MOVES_KEPT = 512
 _local = threading.local()
 
 
