@@ -507,7 +507,9 @@ def test_resolve_sees_another_connections_revision_at_once(
     db: CellDatabase, spec: CellSpec
 ) -> None:
     F = {n: f.T for n, f in spec.frames.items()}
-    before = db.resolve("world", "p1")  # the head's frames now kept in memory
+    db.resolve("world", "p2")
+    before = db.resolve("world", "p1")  # asked twice: the head's frames now kept in memory
+    assert db.head() in db._views
     T = se3.trans(0.002, 0.0, 0.0)
     with CellDatabase.open(db.path) as other:  # another program commits a revision
         other.set_frame("p_ref", T, "touch-off")
