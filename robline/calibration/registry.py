@@ -89,8 +89,8 @@ def _results(stage: str) -> tuple[type[StageResult], ...]:
     return ()
 
 
-#: the stages whose results `result_of` reads (`_results`)
-RESULTS = ("tcf_z", "camera_tcf", "tablet_tcf", "rigid_body", "local_map")
+#: the stages whose results `result_of` reads (`_results`): every stage records one
+RESULTS = tuple(STAGE_CLASSES)
 
 
 #: the stages the task language knows of, in the order the paper runs them

@@ -33,7 +33,6 @@ from robline.robot.cell_robot import CellRobot
 from robline.robot.collision import CollisionWorld
 from robline.robot.collision.batch import PathQuery, Placed
 from robline.task.steps import TaskScript
-from robline.trajectory.joint import plan_joint_move
 from robline.trajectory.line import LineRequest
 from robline.trajectory.lines import plan_line_moves
 from robline.trajectory.types import JointTrajectory
@@ -119,15 +118,13 @@ def plan_at_once(job: Job, q0: np.ndarray, world: CollisionWorld) -> Plan | None
             after.q = q
             steps.append((planned, after, items))
             state = after
-        trajectories = _time_all(
-            job, [x for _, _, items in steps for x in items if isinstance(x, tuple)]
-        )
+        motions = [x for _, _, items in steps for x in items if isinstance(x, tuple)]
+        trajectories = _time_all(job, motions)
     except RoblineError:
         return None
     if trajectories is None:
         return None
     t0 = time.perf_counter()
-    motions = [x for _, _, items in steps for x in items if isinstance(x, tuple)]
     free: bool | None = None
     if bounded:
         queries = [
@@ -136,7 +133,7 @@ def plan_at_once(job: Job, q0: np.ndarray, world: CollisionWorld) -> Plan | None
             if placed is not None and ig is not None
         ]
         found = world.bound(queries)
-        near = len(set(zip(found.path.tolist(), found.sample.tolist())))
+        near = len(found.starts())
         if near <= CERTIFY_SHARE * sum(len(q.Q) for q in queries):
             free = world.certify(queries, found)
     profile["collision"] += time.perf_counter() - t0
@@ -176,7 +173,7 @@ def _replay(job: Job, steps: list[_Step], trajectories: list[JointTrajectory]) -
 def _time_all(job: Job, motions: list[_Pending]) -> list[JointTrajectory] | None:
     """Every motion's trajectory: the lines together, a line the batch leaves and the joint
     moves one by one; None if one fails, or does not end at its planned goal joints."""
-    profile, limits = job.profile, job.robot.robot.limits
+    profile = job.profile
     t0 = time.perf_counter()
     lines = [i for i, (m, *_) in enumerate(motions) if m.kind == "line"]
     batch = plan_line_moves(
@@ -187,14 +184,8 @@ def _time_all(job: Job, motions: list[_Pending]) -> list[JointTrajectory] | None
     for i, traj in zip(lines, batch):
         out[i] = traj
     for i, (m, q_from, *_) in enumerate(motions):
-        if out[i] is not None:
-            continue
-        if m.kind == "joint":
-            t0 = time.perf_counter()
-            out[i] = plan_joint_move(q_from, m.q_goal, limits, m.speed, job.dt)
-            profile["ruckig"] += time.perf_counter() - t0
-        else:
-            out[i] = job.time_motion(m, q_from)  # alone: refined, retimed, or its error
+        if out[i] is None:  # a joint move; a line alone: refined, retimed, or its error
+            out[i] = job.time_motion(m, q_from)
     done = [t for t in out if t is not None]
     if len(done) < len(out):
         return None

@@ -109,6 +109,11 @@ def _median(values: np.ndarray) -> float:
     return ((lower + lo) + (upper + lo)) / 2.0  # the mean of the middle two, as np.median
 
 
+def _signed(dtype: np.dtype) -> type[np.signedinteger]:
+    """The signed integers that hold differences of integer grey levels of `dtype`."""
+    return np.int32 if dtype.itemsize <= 2 else np.int64
+
+
 def _robust_level(image: np.ndarray) -> tuple[float, float]:
     """(median grey level, pixel noise sigma) of an image [grey levels]. The noise comes from
     the median absolute difference of horizontal neighbours, so shading gradients and the
@@ -116,8 +121,8 @@ def _robust_level(image: np.ndarray) -> tuple[float, float]:
     (differences from a half-integer median doubled)."""
     med = _median(image[::_GRID_PX, ::_GRID_PX])
     if image.dtype.kind in "iu":
-        wide = np.int32 if image.dtype.itemsize <= 2 else np.int64  # signed differences
-        diff = np.diff(image[::2].astype(wide, copy=False), axis=1)  # every other row is plenty
+        rows = image[::2].astype(_signed(image.dtype), copy=False)  # every other row is plenty
+        diff = np.diff(rows, axis=1)
         twice = round(2.0 * _median(diff))
         mad = _median(np.abs(2 * diff - twice)) / 2.0
     else:
@@ -157,11 +162,11 @@ def _plane_fit(
     return coef, std
 
 
-def _plane(coef: np.ndarray, x0: int, y0: int, h: int, w: int) -> np.ndarray:
-    """The plane a + b·x + c·y (coef (a, b, c)) at the pixels of an h × w image whose top-left
-    pixel is (x0, y0) [px]: float64 (h, w)."""
-    xs = np.arange(x0, x0 + w, dtype=np.float64)[None, :]
-    ys = np.arange(y0, y0 + h, dtype=np.float64)[:, None]
+def _plane(coef: np.ndarray, h: int, w: int) -> np.ndarray:
+    """The plane a + b·x + c·y (coef (a, b, c)) at the pixels of an h × w image, x and y
+    counted from its top-left pixel [px]: float64 (h, w)."""
+    xs = np.arange(w, dtype=np.float64)[None, :]
+    ys = np.arange(h, dtype=np.float64)[:, None]
     return (coef[0] + coef[1] * xs) + coef[2] * ys
 
 
@@ -237,9 +242,8 @@ def find_dot(
         )
     if img.ndim != 2 or img.size == 0:
         raise CameraError(f"expected a 2-D grey-scale image, got an array of shape {img.shape}")
-    wide = np.int32 if img.dtype.itemsize <= 2 else np.int64
     # grey levels as integers (wide enough for their differences) when they are integers
-    levels: np.ndarray = img.astype(wide if img.dtype.kind in "iub" else np.float64)
+    levels: np.ndarray = img.astype(_signed(img.dtype) if img.dtype.kind in "iub" else np.float64)
     if not bright:
         levels = np.negative(levels)
     f = levels.astype(np.float64)
@@ -248,7 +252,7 @@ def find_dot(
     # the plate: a plane through a coarse grid of pixels, the dots clipped out as outliers
     gy, gx = np.mgrid[0:h:_GRID_PX, 0:w:_GRID_PX]
     coef0, _ = _plane_fit(gx.ravel(), gy.ravel(), f[gy, gx].ravel(), rounds=6)
-    plate = _plane(coef0, 0, 0, h, w)
+    plate = _plane(coef0, h, w)
     g = f - plate  # grey levels above the plate
     hi = float(g.max())
     if hi < min_snr * noise:
@@ -326,7 +330,7 @@ def find_dot(
     if ring.sum() >= 20:  # local background: a plane through the ring (shading gradients)
         ry, rx = np.nonzero(ring)
         coef, noise_local = _plane_fit(rx, ry, sub[ring])
-        bg_map = _plane(coef, 0, 0, *sub.shape)
+        bg_map = _plane(coef, *sub.shape)
         bg = float(bg_map[blob.astype(bool)].mean())  # the plate level under the dot
     else:
         bg_map = plate[ya:yb, xa:xb]

@@ -111,12 +111,8 @@ def coverage(
     supersample: int,
 ) -> np.ndarray:
     """Fraction of each pixel's area covered by the ellipse (semi-axes in px), float64 (h, w):
-    `coverage_patch` placed in a zero image."""
-    cov = np.zeros(shape_hw, dtype=np.float64)
-    patch = coverage_patch(shape_hw, centre_xy, semi_x, semi_y, supersample)
-    if patch is not None:
-        patch.max_into(cov)
-    return cov
+    `coverage_patch` placed in a zero image (`blurred_coverage` without a blur)."""
+    return blurred_coverage(shape_hw, centre_xy, semi_x, semi_y, 0.0, supersample)
 
 
 def _kernel_size(blur_sigma_px: float) -> int:

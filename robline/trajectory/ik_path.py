@@ -125,10 +125,17 @@ class LineIK:
         q = np.empty((len(T), len(q0)))
         q[0] = q0
         q[1:] = b.q
-        end = self.solve_one(T[-1], q[-2], 1.0)
-        if end.configuration != conf0 or np.max(np.abs(end.q - q[-1])) > LINE_IK_AGREE_TOL:
-            return None
-        return q
+        return q if self.ends_on_branch(T[-1], q[-2], q[-1], conf0) else None
+
+    def ends_on_branch(
+        self, T_end: np.ndarray, q_prev: np.ndarray, q_end: np.ndarray, conf0: Configuration
+    ) -> bool:
+        """Whether the line's end `T_end`, solved alone from the sample before (`q_prev`), is
+        on the start's branch `conf0` and agrees with the batch's `q_end` within
+        LINE_IK_AGREE_TOL (TrajectoryError if it has no solution)."""
+        end = self.solve_one(T_end, q_prev, 1.0)
+        off = float(np.max(np.abs(end.q - q_end)))
+        return end.configuration == conf0 and not off > LINE_IK_AGREE_TOL
 
     def _sequential(
         self, T: np.ndarray, u: np.ndarray, q0: np.ndarray, conf0: Configuration

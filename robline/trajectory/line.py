@@ -261,7 +261,6 @@ def plan_line_move(
     dt: float = SAMPLE_DT,
     path_tolerance: float = PATH_TOLERANCE,
     configuration: Configuration | None = None,
-    q_goal: np.ndarray | None = None,
 ) -> JointTrajectory:
     """A rest-to-rest straight TCF line from `T_m_tcf0` (= FK(q0)·T_e_tcf) to `T_m_tcf1`.
 
@@ -269,10 +268,9 @@ def plan_line_move(
     start joints `q0` [rad|m], the joint `limits`, path `speed` [m/s],
     `angular_speed` [rad/s], `accel` [m/s²], `jerk` [m/s³], speed `scale` in (0, 1],
     sample period `dt` [s], `path_tolerance` [m], and optionally the branch to keep
-    (default: q0's own) and the planned goal joints `q_goal` (the last sample is set to
-    them, as a joint move ends exactly at its goal, where they agree with the line's IK
-    there within LINE_IK_AGREE_TOL). Samples every dt (possibly refined) plus the exact
-    end, where FK(q) is T_m_tcf1; `kind` "line". Raises TrajectoryError (module docstring).
+    (default: q0's own; `LineRequest.q_goal`, for `plan_line`, also ends the line at the
+    planned goal joints). Samples every dt (possibly refined) plus the exact end, where
+    FK(q) is T_m_tcf1; `kind` "line". Raises TrajectoryError (module docstring).
     """
     request = LineRequest(
         np.asarray(T_m_tcf0),
@@ -288,7 +286,6 @@ def plan_line_move(
         dt,
         path_tolerance,
         configuration,
-        None if q_goal is None else np.asarray(q_goal, dtype=float),
     )
     return plan_line(solver, request)
 

@@ -27,7 +27,7 @@ import numpy as np
 
 from robline.errors import TrajectoryError
 from robline.robot.ik import IKSolver
-from robline.tolerances import LINE_IK_AGREE_TOL
+from robline.trajectory.check import finite_rates
 from robline.trajectory.ik_path import BATCH_MIN, has_batch
 from robline.trajectory.line import (
     JUMP_MARGIN,
@@ -85,17 +85,14 @@ def _batch(
     q[first], q[~first] = q0, b.q
     good = np.ones(len(lines), dtype=bool)
     good[owner[~first][~b.ok]] = False
-    # each line's end on its start's branch (one scalar solve, as LineIK does)
+    # each line's end on its start's branch (one scalar solve, `LineIK.ends_on_branch`)
     for k, (_, ln, _, _) in enumerate(lines):
         if not good[k]:
             continue
         last = int(starts[k] + counts[k] - 1)
         try:
-            end = ln.ik.solve_one(T[last], q[last - 1], 1.0)
+            good[k] = ln.ik.ends_on_branch(T[last], q[last - 1], q[last], ln.conf0)
         except TrajectoryError:
-            good[k] = False
-            continue
-        if end.configuration != ln.conf0 or np.max(np.abs(end.q - q[last])) > LINE_IK_AGREE_TOL:
             good[k] = False
     # intervals within a line: jumps, the TCF between samples
     inner = ~first[1:]  # interval i (samples i, i+1) lies within one line
@@ -108,15 +105,16 @@ def _batch(
     dev = np.zeros(n - 1)
     fk = batch_fk(solver.robot)
     p_e = np.array([ln.p_e for _, ln, _, _ in lines])
+    p0_all = np.array([ln.line.p0 for _, ln, _, _ in lines])
+    direction_all = np.array([ln.line.direction for _, ln, _, _ in lines])
+    length_all = np.array([ln.line.length for _, ln, _, _ in lines])
     for key in np.array(list(dict.fromkeys(map(tuple, p_e.tolist())))):  # one FK per tool point
         sel = np.flatnonzero(inner & (p_e[owner[1:]] == key).all(axis=1))
         if not len(sel):
             continue
         pts = fk.positions(mid[sel], key)
         of = owner[1:][sel]
-        p0 = np.array([ln.line.p0 for _, ln, _, _ in lines])[of]
-        direction = np.array([ln.line.direction for _, ln, _, _ in lines])[of]
-        length = np.array([ln.line.length for _, ln, _, _ in lines])[of]
+        p0, direction, length = p0_all[of], direction_all[of], length_all[of]
         d = pts - p0
         along = np.minimum(np.maximum((d * direction).sum(axis=1), 0.0), length)
         d -= along[:, None] * direction
@@ -124,7 +122,9 @@ def _batch(
         dev[sel] = np.sqrt(d.sum(axis=1))
     tol = np.array([ln.request.path_tolerance for _, ln, _, _ in lines])
     good[owner[1:][inner & (dev > tol[owner[1:]])]] = False
-    return _finish(lines, t, q, starts, counts, good, owner)
+    acc = np.array([ln.acc for _, ln, _, _ in lines])
+    jrk = np.array([ln.jrk for _, ln, _, _ in lines])
+    return _finish(lines, t, q, starts, counts, good, owner, (vel, acc, jrk))
 
 
 def _finish(
@@ -135,24 +135,22 @@ def _finish(
     counts: np.ndarray,
     good: np.ndarray,
     owner: np.ndarray,
+    limits: tuple[np.ndarray, np.ndarray, np.ndarray],
 ) -> list[JointTrajectory | None]:
     """Each good line ended at its goal, its rates checked and its derivatives, as
     `PreparedLine.timed` does for one line (None: beyond a limit, a retiming: planned
     alone): the finite differences over all samples at once, those that straddle two lines
-    left out, each line's peaks by `reduceat`."""
+    left out, each line's peaks by `reduceat` against its rate `limits` (velocity,
+    acceleration, jerk: (lines, nq) each)."""
     n, nq = q.shape
     q = q.copy()
     for k, ((_, ln, _, _), a, c) in enumerate(zip(lines, starts.tolist(), counts.tolist())):
         if good[k]:
             ln.end_at_goal(q[a : a + c])  # its last row, in place
-    h = np.diff(t)
     with np.errstate(divide="ignore", invalid="ignore"):  # across two lines: left out below
-        d1 = np.diff(q, axis=0) / h[:, None]
-        d2 = np.diff(d1, axis=0) / (t[2:] - t[:-2])[:, None]
-        d3 = np.diff(d2, axis=0) / (t[3:] - t[:-3])[:, None]
-    rates = (d1, 2.0 * d2, 6.0 * d3)  # check.finite_rates
+        rates = finite_rates(t, q)
+    h, d1 = np.diff(t), rates[0]
     ok = good.copy()
-    limits = [np.array([getattr(ln, x) for _, ln, _, _ in lines]) for x in ("vel", "acc", "jrk")]
     for order, (rate, lim) in enumerate(zip(rates, limits), start=1):  # line.rate_factor
         m = len(rate)
         if not m:

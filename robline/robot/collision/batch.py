@@ -69,6 +69,11 @@ class Candidates:
     sample: np.ndarray
     pair: np.ndarray
 
+    def starts(self) -> np.ndarray:
+        """Where each distinct (path, sample) begins among the triples (they are sorted)."""
+        step = (self.path[1:] != self.path[:-1]) | (self.sample[1:] != self.sample[:-1])
+        return np.flatnonzero(np.r_[bool(len(self.path)), step])
+
     def samples_of(self, path: int) -> list[int]:
         """The distinct candidate samples of one path, ascending."""
         return sorted(set(self.sample[self.path == path].tolist()))
@@ -95,10 +100,7 @@ BLOCK_REACH = 0.03
 class Batch:
     """The paths of one `Sweep.candidates` call laid end to end, cut into blocks."""
 
-    def __init__(
-        self, queries: Sequence[PathQuery], counts: np.ndarray, npairs: int, lever: np.ndarray
-    ) -> None:
-        """`lever` (nq,): how fast [m/rad | 1] any moving body moves per unit of each joint."""
+    def __init__(self, queries: Sequence[PathQuery], counts: np.ndarray, npairs: int) -> None:
         self.Q = np.concatenate([q.Q for q in queries])
         self.starts = np.r_[0, np.cumsum(counts)[:-1]]
         self.snaps: list[Placed] = []  # distinct snapshots; consecutive paths mostly share one
@@ -108,6 +110,9 @@ class Batch:
                 self.snaps.append(q.placed)
             self.sid[p] = len(self.snaps) - 1
         self.path_of = np.repeat(np.arange(len(queries)), counts)
+        # how fast [m/rad | 1] any moving body of any snapshot moves per unit of each joint
+        lever = np.max([s.rho.max(axis=0) for s in self.snaps], axis=0)
+        lever = np.where(np.isfinite(lever), lever, 0.0)
         # each path's block length: its fastest step (the bodies' reach per sample) times half
         # a block within BLOCK_REACH
         step = np.zeros(len(self.Q))

@@ -48,9 +48,7 @@ class Sweep(Bodies):
         counts = np.array([len(q.Q) for q in queries], dtype=int)
         if not len(queries) or not counts.sum():
             return Candidates(empty, empty, empty)
-        snapshots = {id(q.placed): q.placed for q in queries}.values()  # consecutive share one
-        lever = np.max([p.rho.max(axis=0) for p in snapshots], axis=0)
-        b = Batch(queries, counts, len(self.first), np.where(np.isfinite(lever), lever, 0.0))
+        b = Batch(queries, counts, len(self.first))
         found = [near_static(self, b, threshold), near_moving(self, b, threshold)]
         fp = np.concatenate([f[0] for f in found])
         fs = np.concatenate([f[1] for f in found])

@@ -508,8 +508,16 @@ class CollisionWorld:
         """What a path asked now is checked against: the pairs it may touch (`ignore`, as pair
         indices) and the bodies as placed and the pairs checked now. With the path's
         samples, a `PathQuery` for `certify`."""
-        ignored = np.array(sorted(self._ids(self._keys(ignore))), dtype=int)
-        return ignored, self._sweep.placed(self._checked(), self._enabled)
+        return self._ignored(ignore), self._bodies_now()
+
+    def _bodies_now(self) -> Placed:
+        """The bodies as placed and the pairs checked now (a snapshot: `Sweep.placed`)."""
+        return self._sweep.placed(self._checked(), self._enabled)
+
+    def _ignored(self, ignore: Iterable[Pair]) -> np.ndarray:
+        """The pairs `ignore` names, as sorted pair indices (CollisionModelError if one
+        names no object)."""
+        return np.array(sorted(self._ids(self._keys(ignore))), dtype=int)
 
     @property
     def _threshold(self) -> float:
@@ -536,7 +544,7 @@ class CollisionWorld:
         if state != self._memo_of:  # the world changed: no answer before holds
             self._memo.clear()
             self._memo_of = state
-        ignored = np.array(sorted(self._ids(self._keys(ignore))), dtype=np.int64)
+        ignored = self._ignored(ignore)
         digest = hashlib.blake2b(digest_size=20)
         for part in (self._on, ignored, np.array([dense], dtype=bool), Q):
             digest.update(part.tobytes())
@@ -545,18 +553,18 @@ class CollisionWorld:
         key = digest.digest()
         if key in self._memo:  # the same path asked in the same state: the same answer
             return self._memo[key]
-        hit = self._check_path(Q, ignore, dense)
+        hit = self._check_path(Q, ignore, ignored, dense)
         if len(self._memo) < MEMO_PATHS:
             self._memo[key] = hit
         return hit
 
     def _check_path(
-        self, Q: np.ndarray, ignore: Iterable[Pair], dense: bool
+        self, Q: np.ndarray, ignore: list[Pair], ignored: np.ndarray, dense: bool
     ) -> PathCollision | None:
-        """`check_path` without its memo."""
+        """`check_path` without its memo (`ignored`: `ignore` as pair indices)."""
         query = None
         if not dense and len(Q) >= SWEEP_MIN:
-            query = PathQuery(Q, *self.path_state(ignore))
+            query = PathQuery(Q, ignored, self._bodies_now())
         if query is None or not self.bounds_pay(query):
             samples: Iterable[int] = range(len(Q))
         else:
@@ -574,7 +582,7 @@ class CollisionWorld:
         """True if the certified bounds are worth asking for the path (as the world is now, if
         None; `Sweep.pays`): every pair of two robot bodies checked there is certified
         apart; else the dense check is cheaper (an arm whose links stay near one another)."""
-        placed = self.path_state()[1] if query is None else query.placed
+        placed = self._bodies_now() if query is None else query.placed
         return self._sweep.pays(placed, self._threshold)
 
     def bound(self, queries: list[PathQuery]) -> Candidates:
@@ -591,9 +599,8 @@ class CollisionWorld:
         found = self.bound(queries) if found is None else found
         if not len(found.path):
             return True
-        key = found.path * (1 + max(len(q.Q) for q in queries)) + found.sample
-        starts = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
-        ends = np.r_[starts[1:], len(key)]
+        starts = found.starts()
+        ends = np.r_[starts[1:], len(found.path)]
         for a, b in zip(starts.tolist(), ends.tolist()):
             query = queries[int(found.path[a])]
             pairs = found.pair[a:b].tolist()
